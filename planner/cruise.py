@@ -18,11 +18,13 @@ from numpy.typing import NDArray
 from scipy import ndimage
 
 from planner.colony import ColonyParams, Convergence, Progress, run_colony
-from planner.errors import CellError, ParameterError, PlanCancelled
+from planner.errors import CellError, NoPathError, ParameterError, PlanCancelled
 from planner.factors import map_factors, move_weights
 from planner.grid import WATER, Cell, FieldGrid
 from planner.irrigation import IrrigationParams, IrrigationPlan, irrigated_mask, irrigation_plan
 from planner.optimal import require_reachable, shortest_path
+from planner.route import Route, RouteParams, plan_route
+from planner.vehicle import Vehicle
 
 __all__ = [
     "Algorithm",
@@ -146,6 +148,8 @@ class RoundResult:
     seconds: float
     weights: tuple[float, float, float, float]
     loss_unexplored: float
+    route: Route | None = None
+    route_error: str | None = None
 
     @property
     def ratio(self) -> float:
@@ -195,13 +199,18 @@ def plan(
     state: FieldState | None = None,
     truth: FloatGrid | None = None,
     callback: Progress | None = None,
+    vehicle: Vehicle | None = None,
+    route_params: RouteParams | None = None,
 ) -> PlanResult:
     """Plan ``rounds`` cruises from ``start`` to ``target``.
 
     ``state`` carries the field's history (default: nothing explored, no readings);
     ``truth``, when given, is read at every cell of each cruise's path as a simulated
     sensor. ``callback(done, total, best_length)`` is called after every iteration with
-    iterations counted over all rounds; returning False raises `PlanCancelled`.
+    iterations counted over all rounds; returning False raises `PlanCancelled`. With a
+    ``vehicle``, each round also gets the route that vehicle drives (`plan_route`, the
+    rover assumed to face along the first leg); a round whose route cannot be driven
+    keeps ``route=None`` and says why in ``route_error``.
 
     Examples
     --------
@@ -283,6 +292,12 @@ def plan(
         water = irrigation_plan(field, colony.path, d, p.irrigation, spray_radius=p.spray_radius)
         crop_d = float(d[crop].sum())
         new_state = _after_cruise(field, state, sprayed, readings, p)
+        route, route_error = None, None
+        if vehicle is not None:
+            try:
+                route = plan_route(field, water, vehicle=vehicle, params=route_params)
+            except NoPathError as exc:
+                route_error = str(exc)
         results.append(
             RoundResult(
                 round=m + 1,
@@ -297,6 +312,8 @@ def plan(
                 seconds=time.perf_counter() - began,
                 weights=weights,
                 loss_unexplored=state.loss_unexplored,
+                route=route,
+                route_error=route_error,
             )
         )
         state = new_state

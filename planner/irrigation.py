@@ -1,9 +1,15 @@
-"""Irrigation plan of a path: litres per cell, tank refills and rover speed (PLANNER.md 7).
+"""Irrigation plan of a path: litres per cell, tank refills, pump flow and stops.
 
 Every crop cell within ``spray_radius`` of the path is watered once, from the first path
 step that reaches it, with ``cell_area * litres_per_m2 * D`` litres (none below
 ``dry_threshold``). When the tank cannot cover a step, the rover sprays what it has, drives
 to the nearest traversable cell beside water, refills, comes back and sprays the rest.
+
+The rover drives at one cruise speed (a PX4 rover cannot start below about 0.8 m/s, so
+water cannot come from creeping): the pump runs at the share of its full flow that
+delivers a step's litres while crossing it, and where even full flow is not enough the
+rover stops on the cell and sprays the rest at full flow (``dwell``). Refills stop the
+rover for ``refill_seconds`` with the pump off.
 """
 
 from __future__ import annotations
@@ -15,6 +21,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.sparse.csgraph import dijkstra
 
+from planner.clearance import room_to_turn
 from planner.errors import ParameterError
 from planner.grid import CROP, DIRECTIONS, WATER, FieldGrid
 from planner.optimal import grid_graph
@@ -39,21 +46,18 @@ class IrrigationParams:
     litres_per_m2: float = 1.0
     dry_threshold: float = 0.2
     tank_litres: float = 20.0
-    pump_l_per_s: float = 0.05
-    min_speed: float = 0.1
-    max_speed: float = 0.7
+    pump_l_per_s: float = 0.2
+    speed: float = 1.0
+    refill_seconds: float = 60.0
+    turn_room: float = 1.75
 
     def __post_init__(self) -> None:
         for f in fields(self):
             value = getattr(self, f.name)
-            lo = 0.0 if f.name == "dry_threshold" else 1e-9
+            lo = 0.0 if f.name in ("dry_threshold", "refill_seconds", "turn_room") else 1e-9
             hi = 1.0 if f.name == "dry_threshold" else 1e6
             if not (isinstance(value, int | float) and math.isfinite(value) and lo <= value <= hi):
                 raise ParameterError(f"{f.name} must be in [{lo:g}, {hi:g}], got {value!r}")
-        if self.min_speed > self.max_speed:
-            raise ParameterError(
-                f"min_speed {self.min_speed} must not exceed max_speed {self.max_speed}"
-            )
 
 
 @dataclass(frozen=True)
@@ -61,22 +65,34 @@ class IrrigationPlan:
     """One entry per cell the rover passes, in order (detours to water included).
 
     ``action`` holds `SPRAY`, `DETOUR`, `REFILL` or `RETURN`; ``metres`` is the distance
-    driven when the rover reaches the entry; ``speed`` (m/s) delivers ``litres`` at the
-    pump's flow while crossing it.
+    driven when the rover reaches the entry; ``flow`` is the share of the pump's full flow
+    on the way into the entry's cell and ``dwell`` the seconds the rover then stands on it
+    (spraying at full flow, or refilling with the pump off); the two deliver ``litres``.
     """
 
     cells: NDArray[np.int64]
     metres: NDArray[np.float64]
     litres: NDArray[np.float64]
-    speed: NDArray[np.float64]
+    flow: NDArray[np.float64]
+    dwell: NDArray[np.float64]
     action: NDArray[np.int64]
     uniform_litres: float
     refills: int
     shortfall_litres: float
+    speed: float
 
     @property
     def total_litres(self) -> float:
         return float(self.litres.sum())
+
+    @property
+    def driven_metres(self) -> float:
+        return float(self.metres[-1]) if self.metres.size else 0.0
+
+    @property
+    def seconds(self) -> float:
+        """Time to drive the cell path at cruise speed, with every stop (not turns)."""
+        return self.driven_metres / self.speed + float(self.dwell.sum())
 
     @property
     def water_saved(self) -> float:
@@ -114,14 +130,22 @@ def _first_reach(
     return cells, step[crop][first]
 
 
-def _refill_routes(field: FieldGrid) -> tuple[NDArray[np.float64], NDArray[np.int32]] | None:
-    """Distance and predecessor towards the nearest traversable cell next to water."""
+def _refill_routes(
+    field: FieldGrid, turn_room: float
+) -> tuple[NDArray[np.float64], NDArray[np.int32]] | None:
+    """Distance and predecessor towards the nearest refill point.
+
+    A refill point is a traversable cell next to water with room for a circle of
+    ``turn_room`` metres through it, so that the rover can turn round after refilling.
+    """
     rows, cols = field.shape
     water = np.pad(field.terrain == WATER, 1)
     beside = np.zeros((rows, cols), dtype=bool)
     for dr, dc in DIRECTIONS:
         beside |= water[1 + dr : 1 + dr + rows, 1 + dc : 1 + dc + cols]
     sources = np.flatnonzero(beside & field.traversable)
+    if sources.size and turn_room > 0:
+        sources = sources[room_to_turn(field, np.stack(np.divmod(sources, cols), 1), turn_room)]
     if sources.size == 0:
         return None
     dist, pred, _ = dijkstra(
@@ -146,7 +170,7 @@ def irrigation_plan(
     dryness = drought.ravel()[cells]
     volume = np.where(dryness >= p.dry_threshold, cell_area * p.litres_per_m2 * dryness, 0.0)
     need = np.bincount(first, weights=volume, minlength=len(path))
-    routes = _refill_routes(field) if need.sum() > p.tank_litres else None
+    routes = _refill_routes(field, p.turn_room) if need.sum() > p.tank_litres else None
 
     out_cells: list[int] = []
     out_litres: list[float] = []
@@ -187,17 +211,24 @@ def irrigation_plan(
     step_m = np.zeros(len(flat))
     step_m[1:] = np.hypot(*np.diff(grid_cells, axis=0).T) * field.cell_size
     litres = np.array(out_litres)
-    # Spraying happens while crossing the cell: the first cell is crossed over one cell size.
-    crossing = np.where(step_m > 0, step_m, field.cell_size)
-    with np.errstate(divide="ignore"):
-        speed = np.where(litres > 0, crossing * p.pump_l_per_s / litres, p.max_speed)
+    action = np.array(out_action, dtype=np.int64)
+    # What the pump delivers while crossing into the cell at cruise speed; a stop on the
+    # cell at full flow delivers the rest (the start cell is never crossed: all of it).
+    on_the_move = step_m / p.speed * p.pump_l_per_s
+    with np.errstate(divide="ignore", invalid="ignore"):
+        flow = np.where(litres > 0, np.minimum(litres / on_the_move, 1.0), 0.0)
+    flow = np.nan_to_num(flow, nan=0.0, posinf=1.0)
+    dwell = np.maximum(litres - on_the_move * flow, 0.0) / p.pump_l_per_s
+    dwell = np.where(action == REFILL, p.refill_seconds, np.where(litres > 0, dwell, 0.0))
     return IrrigationPlan(
         cells=grid_cells,
         metres=np.cumsum(step_m),
         litres=litres,
-        speed=np.clip(speed, p.min_speed, p.max_speed),
-        action=np.array(out_action, dtype=np.int64),
+        flow=flow,
+        dwell=dwell,
+        action=action,
         uniform_litres=float(cell_area * p.litres_per_m2 * cells.size),
         refills=refills,
         shortfall_litres=shortfall,
+        speed=p.speed,
     )

@@ -1,4 +1,4 @@
-"""Water per cell, tank refills and speeds on a hand-made strip of field."""
+"""Water per cell, tank refills, pump flow and stops on a hand-made strip of field."""
 
 import numpy as np
 import pytest
@@ -12,25 +12,30 @@ DROUGHT = np.zeros(STRIP.shape)
 DROUGHT[0, 2:] = [0.1, 0.5, 1.0]  # 0.1 is below the dry threshold
 
 
-def test_volumes_follow_drought_and_speeds_follow_the_pump() -> None:
-    params = IrrigationParams(tank_litres=100.0, pump_l_per_s=0.5)
+def test_volumes_follow_drought_and_the_pump_delivers_them() -> None:
+    params = IrrigationParams(tank_litres=100.0, pump_l_per_s=1.5, speed=1.0)
     p = irrigation_plan(STRIP, PATH, DROUGHT, params)
     # Cells of 4 m2 at 1 L/m2: (0,3) gets 4 * 0.5, (0,4) gets 4 * 1.0, (0,2) nothing (too wet).
     assert p.litres.tolist() == [0.0, 2.0, 4.0, 0.0]
     assert p.cells.tolist() == PATH.tolist() and (p.action == SPRAY).all()
     assert p.metres.tolist() == [0.0, 2.0, 4.0, 6.0]
-    # 2 L over 2 m at 0.5 L/s: 4 s, 0.5 m/s; 4 L: 8 s, 0.25 m/s; dry steps at top speed.
-    assert p.speed.tolist() == pytest.approx([0.7, 0.5, 0.25, 0.7])
+    # Crossing 2 m at 1 m/s takes 2 s: full flow gives 3 L. 2 L: two thirds of the flow;
+    # 4 L: full flow and a stop of (4 - 3) / 1.5 s on the cell; dry steps: pump off.
+    assert p.flow.tolist() == pytest.approx([0.0, 2 / 3, 1.0, 0.0])
+    assert p.dwell.tolist() == pytest.approx([0.0, 0.0, 2 / 3, 0.0])
+    assert p.seconds == pytest.approx(6.0 + 2 / 3)
     assert p.uniform_litres == 12.0 and p.total_litres == 6.0
     assert p.water_saved == pytest.approx(0.5)
     assert p.refills == 0 and p.shortfall_litres == 0.0
 
 
-def test_speeds_are_clamped_to_the_rover_range() -> None:
+def test_a_small_pump_makes_the_rover_stop_to_spray() -> None:
     slow = irrigation_plan(
-        STRIP, PATH, DROUGHT, IrrigationParams(tank_litres=100, pump_l_per_s=0.01)
+        STRIP, PATH, DROUGHT, IrrigationParams(tank_litres=100, pump_l_per_s=0.1)
     )
-    assert slow.speed[1:3].tolist() == [0.1, 0.1]
+    # 0.2 L while crossing; the rest standing: (2 - 0.2) / 0.1 and (4 - 0.2) / 0.1 s.
+    assert slow.flow[1:3].tolist() == [1.0, 1.0]
+    assert slow.dwell.tolist() == pytest.approx([0.0, 18.0, 38.0, 0.0])
 
 
 def test_refill_detour_when_the_tank_runs_short() -> None:
@@ -42,6 +47,8 @@ def test_refill_detour_when_the_tank_runs_short() -> None:
     assert p.litres.tolist() == [0.0, 2.0, 1.0, 0.0, 0.0, 0.0, 3.0, 0.0]
     assert p.metres.tolist() == [0.0, 2.0, 4.0, 6.0, 8.0, 10.0, 12.0, 14.0]
     assert p.refills == 1 and p.total_litres == 6.0
+    assert p.dwell[4] == IrrigationParams().refill_seconds  # the refill stop, pump off
+    assert p.flow[3:6].tolist() == [0.0, 0.0, 0.0]
 
 
 def test_a_cell_needing_more_than_a_tank_refills_several_times() -> None:
@@ -63,5 +70,5 @@ def test_no_water_means_a_shortfall_not_a_detour() -> None:
 def test_irrigation_parameters_are_validated() -> None:
     with pytest.raises(ParameterError, match="dry_threshold must be in"):
         IrrigationParams(dry_threshold=1.5)
-    with pytest.raises(ParameterError, match="min_speed 1.0 must not exceed max_speed 0.7"):
-        IrrigationParams(min_speed=1.0)
+    with pytest.raises(ParameterError, match="pump_l_per_s must be in"):
+        IrrigationParams(pump_l_per_s=0.0)

@@ -1,0 +1,138 @@
+"""Shortest forward paths between two poses with a minimum turning radius (Dubins curves).
+
+An Ackermann rover cannot turn on the spot or reverse in a mission, so turning around, or
+setting off in another direction than the rover faces, takes a curve. Dubins (1957)
+showed the shortest such curve is one of six words of arcs (L, R) and straight lines (S):
+LSL, RSR, LSR, RSL, RLR, LRL. The formulas follow Shkel and Lumelsky (2001). No
+maintained Python package provides them (``dubins`` on PyPI is a 2017 Cython build), so
+the few lines are here.
+
+Poses are ``(north, east, heading)`` with heading a bearing in radians (0 north, pi / 2
+east); a left turn decreases the bearing.
+
+Examples
+--------
+A rover facing north turns round to come back 3 m further east:
+
+>>> curve = shortest((0.0, 0.0, 0.0), (0.0, 3.0, 3.14159265), radius=1.0)
+>>> curve.word, round(curve.length, 2)
+('RSR', 4.14)
+>>> [round(float(v), 2) for v in curve.sample(0.5)[-1]]
+[0.0, 3.0]
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+__all__ = ["Curve", "Pose", "shortest", "words"]
+
+Pose = tuple[float, float, float]
+_TAU = 2 * math.pi
+
+
+def _mod(a: float) -> float:
+    return a % _TAU
+
+
+@dataclass(frozen=True)
+class Curve:
+    """A Dubins curve: three segment lengths (radians for arcs, radius units for S)."""
+
+    start: Pose
+    radius: float
+    word: str
+    segments: tuple[float, float, float]
+
+    @property
+    def length(self) -> float:
+        return self.radius * sum(self.segments)
+
+    def sample(self, spacing: float) -> NDArray[np.float64]:
+        """``(k, 2)`` points (north, east) every ``spacing`` metres, both ends included."""
+        steps = max(int(math.ceil(self.length / spacing)), 1)
+        return np.array([self.at(self.length * k / steps)[:2] for k in range(steps + 1)])
+
+    def at(self, distance: float) -> Pose:
+        """The pose ``distance`` metres along the curve."""
+        n, e, h = self.start
+        left = distance / self.radius
+        for kind, seg in zip(self.word, self.segments, strict=True):
+            step = min(left, seg)
+            n, e, h = _advance((n, e, h), kind, step, self.radius)
+            left -= step
+            if left <= 0:
+                break
+        return n, e, h
+
+
+def _advance(pose: Pose, kind: str, amount: float, radius: float) -> Pose:
+    n, e, h = pose
+    if kind == "S":
+        d = amount * radius
+        return n + d * math.cos(h), e + d * math.sin(h), h
+    sign = 1.0 if kind == "R" else -1.0
+    # Centre of the turning circle, then rotate about it.
+    cn, ce = n + sign * radius * -math.sin(h), e + sign * radius * math.cos(h)
+    h2 = h + sign * amount
+    return cn + sign * radius * math.sin(h2), ce - sign * radius * math.cos(h2), h2
+
+
+def words(start: Pose, end: Pose, radius: float) -> list[Curve]:
+    """Every feasible Dubins word from ``start`` to ``end``, shortest first."""
+
+    # Work in a frame where x is east, y is north and angles run anticlockwise from x.
+    def math_angle(bearing: float) -> float:
+        return _mod(math.pi / 2 - bearing)
+
+    dx, dy = (end[1] - start[1]) / radius, (end[0] - start[0]) / radius
+    d = math.hypot(dx, dy)
+    theta = _mod(math.atan2(dy, dx)) if d > 1e-12 else 0.0
+    a = _mod(math_angle(start[2]) - theta)
+    b = _mod(math_angle(end[2]) - theta)
+    sa, sb, ca, cb = math.sin(a), math.sin(b), math.cos(a), math.cos(b)
+    cab = math.cos(a - b)
+    found: list[Curve] = []
+
+    def add(word: str, t: float, p: float, q: float) -> None:
+        # In the anticlockwise frame "L" turns anticlockwise, which is a left turn.
+        found.append(Curve(start, radius, word, (t, p, q)))
+
+    p2 = 2 + d * d - 2 * cab + 2 * d * (sa - sb)
+    if p2 >= 0:  # LSL
+        tmp = math.atan2(cb - ca, d + sa - sb)
+        add("LSL", _mod(-a + tmp), math.sqrt(p2), _mod(b - tmp))
+    p2 = 2 + d * d - 2 * cab + 2 * d * (sb - sa)
+    if p2 >= 0:  # RSR
+        tmp = math.atan2(ca - cb, d - sa + sb)
+        add("RSR", _mod(a - tmp), math.sqrt(p2), _mod(-b + tmp))
+    p2 = -2 + d * d + 2 * cab + 2 * d * (sa + sb)
+    if p2 >= 0:  # LSR
+        p = math.sqrt(p2)
+        tmp = math.atan2(-ca - cb, d + sa + sb) - math.atan2(-2.0, p)
+        add("LSR", _mod(-a + tmp), p, _mod(-_mod(b) + tmp))
+    p2 = d * d - 2 + 2 * cab - 2 * d * (sa + sb)
+    if p2 >= 0:  # RSL
+        p = math.sqrt(p2)
+        tmp = math.atan2(ca + cb, d - sa - sb) - math.atan2(2.0, p)
+        add("RSL", _mod(a - tmp), p, _mod(b - tmp))
+    tmp = (6 - d * d + 2 * cab + 2 * d * (sa - sb)) / 8
+    if abs(tmp) <= 1:  # RLR
+        p = _mod(_TAU - math.acos(tmp))
+        t = _mod(a - math.atan2(ca - cb, d - sa + sb) + p / 2)
+        add("RLR", t, p, _mod(a - b - t + p))
+    tmp = (6 - d * d + 2 * cab + 2 * d * (sb - sa)) / 8
+    if abs(tmp) <= 1:  # LRL
+        p = _mod(_TAU - math.acos(tmp))
+        t = _mod(-a - math.atan2(ca - cb, d + sa - sb) + p / 2)
+        add("LRL", t, p, _mod(_mod(b) - a - t + p))
+    return sorted(found, key=lambda c: c.length)
+
+
+def shortest(start: Pose, end: Pose, radius: float) -> Curve:
+    """The shortest Dubins curve from ``start`` to ``end``."""
+    return words(start, end, radius)[0]

@@ -1,0 +1,384 @@
+"""The route as the rover will drive it: waypoints, pump flow, stops and turn manoeuvres.
+
+An irrigation plan is a list of cells. A PX4 Ackermann rover drives straight legs between
+waypoints, cuts corners inside an acceptance radius, and needs a curve to turn round or
+to set off in another direction than it faces (`planner.vehicle`). This module turns the
+cells into such legs and checks them by driving the route with the vehicle model:
+
+1. A waypoint wherever the cell path turns, the pump flow changes, or the rover stops
+   (a dwell at full flow or a refill); a stop waypoint is moved ahead by the distance
+   PX4 accepts it early minus the braking distance, so that the rover stands on the cell.
+2. Wherever the path turns by more than ``sharp_turn`` (a reversal after a refill, say),
+   and at the start when the rover faces away from the first leg, a Dubins curve of
+   ``turn_radius`` replaces the corner; candidates are tried from short to long and the
+   first whose curve keeps ``clearance`` from obstacles, water and the field's edge wins.
+3. The whole route is driven with the model; ``incursion`` is how deep (metres) the
+   predicted track enters non-drivable ground.
+
+Coordinates are cell-centre units in the grid frame: ``(row, col)`` floats, where an
+integer pair is a cell's centre; metres north are ``-row * cell_size``, east
+``col * cell_size``. Headings are bearings in the grid frame (0 towards row - 1).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from planner.clearance import clearance_at
+from planner.dubins import Curve, words
+from planner.errors import NoPathError
+from planner.grid import FieldGrid
+from planner.irrigation import REFILL, IrrigationPlan, irrigated_mask
+from planner.vehicle import Track, Vehicle, acceptance_radius, drive
+
+__all__ = ["Route", "RouteParams", "plan_route"]
+
+WAYPOINT, MANOEUVRE, STOP = 0, 1, 2
+KINDS = ("waypoint", "manoeuvre", "stop")
+
+
+@dataclass(frozen=True)
+class RouteParams:
+    """How routes are shaped; distances in metres, angles in degrees."""
+
+    turn_radius: float = 1.0
+    sharp_turn: float = 100.0
+    start_turn: float = 60.0
+    clearance: float = 0.25
+    spacing: float = 0.5
+    flow_step: float = 0.05
+    gcs_latency_s: float = 0.1
+
+
+@dataclass(frozen=True)
+class Route:
+    """Waypoints with what happens on the way to and at each, and the predicted drive.
+
+    ``points`` are ``(k, 2)`` cell-centre coordinates; ``flow[k]`` is the pump's share of
+    full flow on the leg into point ``k``; ``hold[k]`` seconds the rover stands at point
+    ``k`` with the pump at ``hold_flow[k]``; ``kind[k]`` one of `KINDS`; ``track`` the
+    model's drive of the route (holds included) and ``incursion`` the deepest point of it
+    inside non-drivable ground, in metres (0 when the track keeps to drivable ground).
+    """
+
+    points: NDArray[np.float64]
+    flow: NDArray[np.float64]
+    hold: NDArray[np.float64]
+    hold_flow: NDArray[np.float64]
+    kind: NDArray[np.int64]
+    track: Track
+    track_cells: NDArray[np.float64]
+    incursion: float
+    cell_size: float
+
+    @property
+    def metres(self) -> float:
+        return self.track.metres
+
+    @property
+    def seconds(self) -> float:
+        return self.track.seconds
+
+    def pump_flow(self) -> NDArray[np.float64]:
+        """The pump's share of full flow at every sample of ``track``."""
+        target = self.track.target
+        return np.where(self.track.held, self.hold_flow[target], self.flow[target])
+
+    def litres(self, pump_l_per_s: float) -> float:
+        """Water the pump delivers over the predicted drive."""
+        dt = np.diff(self.track.t, append=self.track.t[-1])
+        return float((self.pump_flow() * dt).sum() * pump_l_per_s)
+
+    def sprayed(self, shape: tuple[int, int], spray_radius: int) -> NDArray[np.bool_]:
+        """Cells within ``spray_radius`` of the predicted track while the pump runs."""
+        cells = np.round(self.track_cells[self.pump_flow() > 0]).astype(np.int64)
+        inside = (cells >= 0).all(axis=1) & (cells[:, 0] < shape[0]) & (cells[:, 1] < shape[1])
+        return irrigated_mask(shape, cells[inside], spray_radius)
+
+
+def _to_metres(points: NDArray[np.float64], cell: float) -> NDArray[np.float64]:
+    return np.stack([-points[:, 0] * cell, points[:, 1] * cell], axis=1)
+
+
+def _to_cells(metres: NDArray[np.float64], cell: float) -> NDArray[np.float64]:
+    return np.stack([-metres[:, 0] / cell, metres[:, 1] / cell], axis=1)
+
+
+def _bearing(a: NDArray[np.float64], b: NDArray[np.float64]) -> float:
+    return math.atan2(float(b[1] - a[1]), float(b[0] - a[0]))
+
+
+def _turn(a: NDArray[np.float64], b: NDArray[np.float64], c: NDArray[np.float64]) -> float:
+    """Heading change at ``b`` (degrees, 0 straight on, 180 back the way it came)."""
+    d = (_bearing(b, c) - _bearing(a, b) + math.pi) % (2 * math.pi) - math.pi
+    return abs(math.degrees(d))
+
+
+@dataclass
+class _Vertex:
+    at: NDArray[np.float64]  # metres (north, east)
+    flow: float
+    hold: float
+    hold_flow: float
+    kind: int
+
+
+def _vertices(plan: IrrigationPlan, params: RouteParams, cell: float) -> list[_Vertex]:
+    """Cell entries merged into the vertices that need a waypoint."""
+    metres = _to_metres(plan.cells.astype(np.float64), cell)
+    flow = np.round(plan.flow / params.flow_step) * params.flow_step
+    out: list[_Vertex] = []
+    for k in range(len(metres)):
+        hold = float(plan.dwell[k])
+        hold_flow = 0.0 if plan.action[k] == REFILL else 1.0
+        if out and np.allclose(out[-1].at, metres[k]):  # the same cell again: add the stop
+            prev = out[-1]
+            if hold > 0:
+                prev.hold += hold
+                prev.hold_flow = hold_flow if prev.hold == hold else max(prev.hold_flow, hold_flow)
+                prev.kind = STOP
+            continue
+        out.append(
+            _Vertex(metres[k], float(flow[k]), hold, hold_flow, STOP if hold > 0 else WAYPOINT)
+        )
+    return out
+
+
+def _needed(vs: list[_Vertex]) -> list[_Vertex]:
+    """Drop vertices inside straight runs of constant flow with no stop."""
+    keep = [vs[0]]
+    for k in range(1, len(vs) - 1):
+        a, b, c = keep[-1].at, vs[k].at, vs[k + 1].at
+        straight = _turn(a, b, c) < 1e-6
+        if vs[k].kind == STOP or not straight or vs[k + 1].flow != vs[k].flow:
+            keep.append(vs[k])
+    if len(vs) > 1:
+        keep.append(vs[-1])
+    return keep
+
+
+def _curve_clear(field: FieldGrid, curve: Curve, margin: float, cell: float) -> bool:
+    cells = _to_cells(curve.sample(0.1), cell)
+    return bool((clearance_at(field, cells[:, 0], cells[:, 1]) >= margin).all())
+
+
+_OFFSETS = (0.0, 0.5, 1.0, 1.5, 2.0, 3.0, 4.0)
+
+
+def _manoeuvre(
+    field: FieldGrid,
+    at: NDArray[np.float64],
+    heading_in: float,
+    heading_out: float,
+    back_room: float,
+    ahead_room: float,
+    params: RouteParams,
+    cell: float,
+    through: bool,
+) -> tuple[list[NDArray[np.float64]], float, float] | None:
+    """A clear curve from the leg into ``at`` to the leg out of it.
+
+    The curve may leave the incoming leg up to ``back_room`` metres before ``at`` and join
+    the outgoing one up to ``ahead_room`` after it; with ``through`` it passes ``at``
+    itself (the rover stops there) at any heading. Returns the curve's points and the
+    distances it used before and after ``at``, or None when no candidate stays clear.
+    """
+    radius, margin = params.turn_radius, params.clearance
+    backs = [d for d in _OFFSETS if d <= back_room]
+    aheads = [d for d in _OFFSETS if d <= ahead_room]
+    candidates: list[tuple[float, float, float, list[Curve]]] = []
+    for back in backs:
+        start = (
+            at[0] - back * math.cos(heading_in),
+            at[1] - back * math.sin(heading_in),
+            heading_in,
+        )
+        for ahead in aheads:
+            end = (
+                at[0] + ahead * math.cos(heading_out),
+                at[1] + ahead * math.sin(heading_out),
+                heading_out,
+            )
+            if not through:
+                for curve in words(start, end, radius)[:4]:
+                    candidates.append((curve.length, back, ahead, [curve]))
+                continue
+            for k in range(16):
+                mid = (float(at[0]), float(at[1]), k * math.pi / 8)
+                for first in words(start, mid, radius)[:3]:
+                    for second in words(mid, end, radius)[:3]:
+                        total = first.length + second.length
+                        candidates.append((total, back, ahead, [first, second]))
+    # Shortest first; between equals, the one that leaves and rejoins the route latest.
+    candidates.sort(key=lambda c: (round(c[0], 3), c[1] + c[2]))
+    for _, back, ahead, curves in candidates:
+        if all(_curve_clear(field, c, margin, cell) for c in curves):
+            points: list[NDArray[np.float64]] = []
+            for curve in curves:
+                sampled = list(curve.sample(params.spacing))
+                points.extend(sampled[1:] if points else sampled)
+            return points, back, ahead
+    return None
+
+
+def plan_route(
+    field: FieldGrid,
+    plan: IrrigationPlan,
+    *,
+    vehicle: Vehicle | None = None,
+    heading: float | None = None,
+    params: RouteParams | None = None,
+) -> Route:
+    """The drivable route of ``plan`` (see the module docstring).
+
+    ``heading`` is the rover's bearing in the grid frame at the start (radians); without
+    it the rover is assumed to face along the first leg.
+
+    Raises
+    ------
+    NoPathError
+        If a turn the route needs has no clear curve (the cell is named).
+    """
+    v = vehicle or Vehicle(speed=plan.speed)
+    rp = params or RouteParams()
+    cell = field.cell_size
+    vs = _needed(_vertices(plan, rp, cell))
+    out: list[_Vertex] = []
+
+    def where(at: NDArray[np.float64]) -> str:
+        return f"cell ({round(-at[0] / cell)}, {round(at[1] / cell)})"
+
+    def emit(vx: _Vertex) -> None:
+        if out and np.allclose(out[-1].at, vx.at, atol=1e-6):
+            if vx.hold > 0:
+                out[-1].hold += vx.hold
+                out[-1].hold_flow, out[-1].kind = vx.hold_flow, STOP
+            return
+        out.append(vx)
+
+    def room_behind(at: NDArray[np.float64]) -> float:
+        """How far back along the incoming leg a curve may leave it."""
+        k = len(out) - 1
+        while k > 0 and out[k].kind == WAYPOINT and _turn(out[k - 1].at, out[k].at, at) < 1e-6:
+            k -= 1
+        return float(np.hypot(*(at - out[k].at))) - 0.3
+
+    def room_ahead(k: int) -> tuple[float, int]:
+        """How far along the outgoing leg a curve may rejoin it, and its last vertex."""
+        j = k + 1
+        while (
+            j < len(vs) - 1
+            and vs[j].kind == WAYPOINT
+            and _turn(vs[k].at, vs[j].at, vs[j + 1].at) < 1e-6
+        ):
+            j += 1
+        return float(np.hypot(*(vs[j].at - vs[k].at))) - 0.3, j
+
+    def turn_at(k: int, heading_in: float, through: bool) -> int:
+        """Replace the corner at vertex ``k`` by a curve; returns the next vertex to take."""
+        vx = vs[k]
+        ahead_room, last = room_ahead(k)
+        found = _manoeuvre(
+            field,
+            vx.at,
+            heading_in,
+            _bearing(vx.at, vs[k + 1].at),
+            max(room_behind(vx.at), 0.0),
+            max(ahead_room, 0.0),
+            rp,
+            cell,
+            through,
+        )
+        if found is None:
+            raise NoPathError(
+                f"the rover cannot turn at {where(vx.at)}: no curve of {rp.turn_radius:g} m "
+                f"radius stays {rp.clearance:g} m clear of obstacles, water and the field edge"
+            )
+        points, back, ahead = found
+        while len(out) > 1 and float(np.hypot(*(vx.at - out[-1].at))) < back - 1e-6:
+            out.pop()
+        for p in points:
+            if through and np.allclose(p, vx.at, atol=1e-6):
+                emit(_Vertex(p, vx.flow, vx.hold, vx.hold_flow, STOP))
+            else:
+                emit(_Vertex(p, vx.flow, 0.0, 0.0, MANOEUVRE))
+        # Vertices the curve rejoined beyond are consumed; their flow carries on.
+        nxt = k + 1
+        while nxt < last and float(np.hypot(*(vs[nxt].at - vx.at))) <= ahead + 1e-6:
+            nxt += 1
+        return nxt
+
+    emit(vs[0])
+    k = 1
+    if len(vs) > 1 and heading is not None:
+        off = abs((_bearing(vs[0].at, vs[1].at) - heading + math.pi) % (2 * math.pi) - math.pi)
+        if math.degrees(off) > rp.start_turn:
+            try:
+                k = turn_at(0, heading, through=False)
+            except NoPathError:
+                raise NoPathError(
+                    f"the rover faces {math.degrees(heading) % 360:.0f} deg at {where(vs[0].at)} "
+                    "but the route leaves towards "
+                    f"{math.degrees(_bearing(vs[0].at, vs[1].at)) % 360:.0f} deg, with no room "
+                    "to turn within the field: turn the rover by hand"
+                ) from None
+    while k < len(vs):
+        vx = vs[k]
+        if k < len(vs) - 1 and _turn(out[-1].at, vx.at, vs[k + 1].at) > rp.sharp_turn:
+            k = turn_at(k, _bearing(out[-1].at, vx.at), through=vx.kind == STOP)
+            continue
+        emit(vx)
+        k += 1
+    pts = np.array([vx.at for vx in out])
+    hold = np.array([vx.hold for vx in out])
+    pts = _aim_stops(pts, hold, v, rp)
+    start_heading = (
+        heading if heading is not None else (_bearing(pts[0], pts[1]) if len(pts) > 1 else 0.0)
+    )
+    track = drive(
+        pts,
+        heading=start_heading,
+        holds={k: float(h) for k, h in enumerate(hold) if h > 0},
+        vehicle=v,
+    )
+    track_cells = _to_cells(np.stack([track.north, track.east], axis=1), cell)
+    depth = -clearance_at(field, track_cells[:, 0], track_cells[:, 1])
+    return Route(
+        points=_to_cells(pts, cell),
+        flow=np.array([vx.flow for vx in out]),
+        hold=hold,
+        hold_flow=np.array([vx.hold_flow for vx in out]),
+        kind=np.array([vx.kind for vx in out], dtype=np.int64),
+        track=track,
+        track_cells=track_cells,
+        incursion=float(max(depth.max(initial=0.0), 0.0)),
+        cell_size=cell,
+    )
+
+
+def _aim_stops(
+    pts: NDArray[np.float64], hold: NDArray[np.float64], v: Vehicle, rp: RouteParams
+) -> NDArray[np.float64]:
+    """Move each stop waypoint ahead so that the rover comes to rest on it.
+
+    PX4 accepts the waypoint ``acceptance_radius`` early; the ground station then holds
+    the rover, which brakes over ``speed**2 / (2 * decel)`` after a ``gcs_latency_s``.
+    """
+    out = pts.copy()
+    brake = v.speed**2 / (2 * v.decel) + v.speed * rp.gcs_latency_s
+    for k in np.flatnonzero(hold > 0):
+        if k == 0 or k == len(pts) - 1:
+            continue
+        prev, here, nxt = pts[k - 1], pts[k], pts[k + 1]
+        leg = here - prev
+        length = float(np.hypot(*leg))
+        if length < 1e-6:
+            continue
+        early = acceptance_radius(v, tuple(prev), tuple(here), tuple(nxt))
+        shift = max(early - brake, 0.0)
+        out[k] = here + leg / length * shift
+    return out

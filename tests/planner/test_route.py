@@ -1,0 +1,84 @@
+"""Routes a PX4 rover can drive: waypoints, stops, turn manoeuvres, checked by the model."""
+
+import math
+
+import numpy as np
+import pytest
+
+from planner import IrrigationParams, NoPathError, irrigation_plan, parse_text
+from planner.clearance import clearance_at, room_to_turn
+from planner.route import MANOEUVRE, STOP, WAYPOINT, plan_route
+
+OPEN = parse_text("\n".join(["." * 14] * 10))
+
+
+def straight_plan(field, cells, drought=0.0, **params):  # type: ignore[no-untyped-def]
+    return irrigation_plan(
+        field, np.array(cells), np.full(field.shape, drought), IrrigationParams(**params)
+    )
+
+
+def test_a_dry_straight_run_is_two_waypoints_and_drives_clear() -> None:
+    route = plan_route(OPEN, straight_plan(OPEN, [(5, c) for c in range(2, 12)]))
+    assert route.points.tolist() == [[5.0, 2.0], [5.0, 11.0]]
+    assert route.kind.tolist() == [WAYPOINT, WAYPOINT]
+    assert route.incursion == 0.0 and route.track.completed
+    assert route.metres == pytest.approx(9.0, abs=0.6)
+
+
+def test_stops_hold_the_rover_on_their_cells_with_the_pump_on() -> None:
+    field = parse_text("\n".join(["c" * 14] * 10))
+    plan = straight_plan(field, [(5, c) for c in range(2, 12)], drought=1.0, tank_litres=100.0)
+    assert (plan.dwell[1:] > 0).all()  # 3 L a step, 0.2 L/s over 1 s of driving: stop
+    route = plan_route(field, plan)
+    stops = np.flatnonzero(route.kind == STOP)
+    # Every cell, the first included (it is sprayed standing), is a stop at full flow.
+    assert len(stops) == 10 and (route.hold_flow[stops] == 1.0).all()
+    assert route.hold[stops].sum() == pytest.approx(plan.dwell.sum())
+    # Where the model holds the rover, it stands within 0.45 m of the cell centre.
+    for k in stops[:-1]:
+        at = route.track_cells[route.track.held & (route.track.target == k)]
+        assert np.hypot(at[:, 0] - 5, at[:, 1] - np.round(route.points[k, 1])).max() < 0.45
+    dt = np.diff(route.track.t, append=route.track.t[-1])
+    litres = float((route.pump_flow() * dt).sum() * 0.2)
+    assert litres == pytest.approx(plan.total_litres, rel=0.1)
+
+
+def test_a_refill_reversal_gets_a_loop_that_keeps_clear_of_the_water() -> None:
+    field = parse_text("\n".join(["~~......cccccccc"] * 10))
+    cells = [(5, c) for c in range(11, 7, -1)]
+    plan = irrigation_plan(
+        field, np.array(cells), np.full(field.shape, 1.0), IrrigationParams(tank_litres=5.0)
+    )
+    assert plan.refills >= 1
+    route = plan_route(field, plan)
+    assert (route.kind == MANOEUVRE).any()
+    assert route.incursion == 0.0 and route.track.completed
+    refill = np.flatnonzero((route.kind == STOP) & (route.hold_flow == 0.0))
+    assert len(refill) == plan.refills
+    depth = clearance_at(field, route.track_cells[:, 0], route.track_cells[:, 1])
+    assert depth.min() > 0.0
+
+
+def test_a_rover_facing_away_turns_round_first_when_there_is_room() -> None:
+    plan = straight_plan(OPEN, [(5, c) for c in range(5, 12)])
+    route = plan_route(OPEN, plan, heading=-math.pi / 2)  # facing west, the route goes east
+    assert route.kind[1] == MANOEUVRE and route.incursion == 0.0
+    assert route.track.completed
+
+
+def test_no_room_to_turn_is_an_error_that_names_the_cell() -> None:
+    lane = parse_text("#####\n.....\n#####")
+    plan = straight_plan(lane, [(1, c) for c in range(0, 5)])
+    facing_west = r"faces 270 deg at cell \(1, 0\).*turn the rover by hand"
+    with pytest.raises(NoPathError, match=facing_west):
+        plan_route(lane, plan, heading=-math.pi / 2)
+
+
+def test_room_to_turn_needs_a_circle_on_drivable_ground() -> None:
+    field = parse_text("\n".join(["~......"] * 6))
+    corner, bank, inland = (0, 1), (3, 1), (3, 4)
+    cells = np.array([corner, bank, inland])
+    # A 1.75 m circle through the corner cell's centre leaves the field or wets a wheel.
+    assert room_to_turn(field, cells, 1.75).tolist() == [False, True, True]
+    assert room_to_turn(field, cells, 3.5).tolist() == [False, False, False]
