@@ -18,10 +18,16 @@ from numpy.typing import NDArray
 from scipy import ndimage
 
 from planner.colony import ColonyParams, Convergence, Progress, run_colony
-from planner.errors import CellError, NoPathError, ParameterError, PlanCancelled
+from planner.errors import CellError, NoPathError, ParameterError, PlanCancelled, TurnError
 from planner.factors import map_factors, move_weights
 from planner.grid import WATER, Cell, FieldGrid
-from planner.irrigation import IrrigationParams, IrrigationPlan, irrigated_mask, irrigation_plan
+from planner.irrigation import (
+    REFILL,
+    IrrigationParams,
+    IrrigationPlan,
+    irrigated_mask,
+    irrigation_plan,
+)
 from planner.optimal import require_reachable, shortest_path
 from planner.route import Route, RouteParams, plan_route
 from planner.vehicle import Vehicle
@@ -294,10 +300,7 @@ def plan(
         new_state = _after_cruise(field, state, sprayed, readings, p)
         route, route_error = None, None
         if vehicle is not None:
-            try:
-                route = plan_route(field, water, vehicle=vehicle, params=route_params)
-            except NoPathError as exc:
-                route_error = str(exc)
+            water, route, route_error = _drivable(field, colony.path, d, p, vehicle, route_params)
         results.append(
             RoundResult(
                 round=m + 1,
@@ -318,6 +321,32 @@ def plan(
         )
         state = new_state
     return PlanResult(algorithm, seed, start, target, tuple(results), state)
+
+
+def _drivable(
+    field: FieldGrid,
+    path: NDArray[np.int64],
+    drought: FloatGrid,
+    p: PlanParams,
+    vehicle: Vehicle,
+    route_params: RouteParams | None,
+) -> tuple[IrrigationPlan, Route | None, str | None]:
+    """The irrigation plan and its route, refilling elsewhere where the rover cannot turn."""
+    avoid: frozenset[tuple[int, int]] = frozenset()
+    for _ in range(6):
+        water = irrigation_plan(
+            field, path, drought, p.irrigation, spray_radius=p.spray_radius, avoid_refills=avoid
+        )
+        try:
+            return water, plan_route(field, water, vehicle=vehicle, params=route_params), None
+        except TurnError as exc:
+            refills = {tuple(map(int, c)) for c in water.cells[water.action == REFILL]}
+            if exc.cell not in refills:
+                return water, None, str(exc)
+            avoid = avoid | {exc.cell}
+        except NoPathError as exc:
+            return water, None, str(exc)
+    return water, None, "no refill point beside the water leaves the rover room to turn"
 
 
 def _offset(callback: Progress, done: int, total: int) -> Progress:

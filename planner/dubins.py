@@ -53,9 +53,62 @@ class Curve:
         return self.radius * sum(self.segments)
 
     def sample(self, spacing: float) -> NDArray[np.float64]:
-        """``(k, 2)`` points (north, east) every ``spacing`` metres, both ends included."""
-        steps = max(int(math.ceil(self.length / spacing)), 1)
-        return np.array([self.at(self.length * k / steps)[:2] for k in range(steps + 1)])
+        """``(k, 2)`` points (north, east) about every ``spacing`` metres, ends included."""
+        n, e, h = self.start
+        out = [np.array([[n, e]])]
+        r = self.radius
+        for kind, seg in zip(self.word, self.segments, strict=True):
+            if seg <= 1e-12:
+                continue
+            steps = max(int(math.ceil(seg * r / spacing)), 1)
+            u = np.arange(1, steps + 1) * (seg / steps)
+            if kind == "S":
+                d = u * r
+                out.append(np.stack([n + d * math.cos(h), e + d * math.sin(h)], axis=1))
+            else:
+                sign = 1.0 if kind == "R" else -1.0
+                cn, ce = n - sign * r * math.sin(h), e + sign * r * math.cos(h)
+                h2 = h + sign * u
+                out.append(
+                    np.stack([cn + sign * r * np.sin(h2), ce - sign * r * np.cos(h2)], axis=1)
+                )
+            n, e, h = _advance((n, e, h), kind, seg, r)
+        return np.vstack(out)
+
+    def polygon(self, max_turn: float = math.pi / 3) -> NDArray[np.float64]:
+        """``(k, 2)`` corners of a polyline around the curve, turning at most ``max_turn``
+        at each corner: every arc is replaced by its tangent polygon.
+
+        A PX4 rover follows a few corners (it cuts each inside its acceptance radius, so
+        it drives between the polygon and the arc) far better than many close waypoints
+        along an arc, which it overshoots and circles back to.
+        """
+        n, e, h = self.start
+        out = [(n, e)]
+        for kind, seg in zip(self.word, self.segments, strict=True):
+            if seg <= 1e-9:
+                continue
+            if kind == "S":
+                n, e, h = _advance((n, e, h), "S", seg, self.radius)
+                out.append((n, e))
+                continue
+            steps = max(int(math.ceil(seg / max_turn - 1e-9)), 1)
+            turn = seg / steps
+            half = self.radius * math.tan(turn / 2)
+            sign = 1.0 if kind == "R" else -1.0
+            for _ in range(steps):
+                # Out along the tangent, turn at the corner, and on to the next tangent point.
+                n, e = n + half * math.cos(h), e + half * math.sin(h)
+                out.append((n, e))
+                h += sign * turn
+                n, e = n + half * math.cos(h), e + half * math.sin(h)
+            out.append((n, e))
+        pts = np.array(out)
+        keep = [0]
+        for k in range(1, len(pts)):
+            if np.hypot(*(pts[k] - pts[keep[-1]])) > 1e-6:
+                keep.append(k)
+        return pts[keep]
 
     def at(self, distance: float) -> Pose:
         """The pose ``distance`` metres along the curve."""

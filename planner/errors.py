@@ -13,6 +13,7 @@ __all__ = [
     "ParameterError",
     "PlanCancelled",
     "PlannerError",
+    "TurnError",
 ]
 
 
@@ -34,6 +35,14 @@ class CellError(PlannerError):
 
 class NoPathError(PlannerError):
     """The target cannot be reached from the start."""
+
+
+class TurnError(NoPathError):
+    """The rover cannot turn where the route needs it to; ``cell`` is where."""
+
+    def __init__(self, message: str, cell: tuple[int, int]) -> None:
+        super().__init__(message)
+        self.cell = cell
 
 
 class PlanCancelled(PlannerError):

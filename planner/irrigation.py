@@ -49,7 +49,7 @@ class IrrigationParams:
     pump_l_per_s: float = 0.2
     speed: float = 1.0
     refill_seconds: float = 60.0
-    turn_room: float = 1.75
+    turn_room: float = 2.25
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -131,7 +131,7 @@ def _first_reach(
 
 
 def _refill_routes(
-    field: FieldGrid, turn_room: float
+    field: FieldGrid, turn_room: float, avoid: frozenset[int] = frozenset()
 ) -> tuple[NDArray[np.float64], NDArray[np.int32]] | None:
     """Distance and predecessor towards the nearest refill point.
 
@@ -144,6 +144,7 @@ def _refill_routes(
     for dr, dc in DIRECTIONS:
         beside |= water[1 + dr : 1 + dr + rows, 1 + dc : 1 + dc + cols]
     sources = np.flatnonzero(beside & field.traversable)
+    sources = sources[~np.isin(sources, list(avoid))]
     if sources.size and turn_room > 0:
         sources = sources[room_to_turn(field, np.stack(np.divmod(sources, cols), 1), turn_room)]
     if sources.size == 0:
@@ -161,8 +162,12 @@ def irrigation_plan(
     params: IrrigationParams | None = None,
     *,
     spray_radius: int = 1,
+    avoid_refills: frozenset[tuple[int, int]] = frozenset(),
 ) -> IrrigationPlan:
-    """Water per step of ``path`` with tank refills and speeds; see the module docstring."""
+    """Water per step of ``path`` with tank refills and stops; see the module docstring.
+
+    ``avoid_refills`` are cells not to refill at (where the rover found no room to turn).
+    """
     p = params or IrrigationParams()
     rows, cols = field.shape
     cell_area = field.cell_size**2
@@ -170,7 +175,8 @@ def irrigation_plan(
     dryness = drought.ravel()[cells]
     volume = np.where(dryness >= p.dry_threshold, cell_area * p.litres_per_m2 * dryness, 0.0)
     need = np.bincount(first, weights=volume, minlength=len(path))
-    routes = _refill_routes(field, p.turn_room) if need.sum() > p.tank_litres else None
+    avoid = frozenset(r * cols + c for r, c in avoid_refills)
+    routes = _refill_routes(field, p.turn_room, avoid) if need.sum() > p.tank_litres else None
 
     out_cells: list[int] = []
     out_litres: list[float] = []

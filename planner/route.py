@@ -6,12 +6,17 @@ to set off in another direction than it faces (`planner.vehicle`). This module t
 cells into such legs and checks them by driving the route with the vehicle model:
 
 1. A waypoint wherever the cell path turns, the pump flow changes, or the rover stops
-   (a dwell at full flow or a refill); a stop waypoint is moved ahead by the distance
-   PX4 accepts it early minus the braking distance, so that the rover stands on the cell.
+   (a dwell at full flow or a refill). A stop ends a part of the mission (the only place
+   a PX4 rover stands still); its waypoint is moved ahead by the distance PX4 accepts it
+   early minus the braking distance, so that the rover stands on the cell.
 2. Wherever the path turns by more than ``sharp_turn`` (a reversal after a refill, say),
    and at the start when the rover faces away from the first leg, a Dubins curve of
-   ``turn_radius`` replaces the corner; candidates are tried from short to long and the
-   first whose curve keeps ``clearance`` from obstacles, water and the field's edge wins.
+   ``turn_radius`` replaces the corner, driven as its tangent polygon (corners of at most
+   60 degrees: PX4 overshoots and circles round close waypoints along an arc, measured);
+   candidates are tried from short to long and the first whose curve and polygon keep
+   ``clearance`` from obstacles, water and the field's edge wins.
+   A stop on a corner moves back along the incoming leg (``corner_stop_m``), so that the
+   next part starts straight and PX4 turns at speed, not from a standstill.
 3. The whole route is driven with the model; ``incursion`` is how deep (metres) the
    predicted track enters non-drivable ground.
 
@@ -30,10 +35,10 @@ from numpy.typing import NDArray
 
 from planner.clearance import clearance_at
 from planner.dubins import Curve, words
-from planner.errors import NoPathError
+from planner.errors import NoPathError, TurnError
 from planner.grid import FieldGrid
 from planner.irrigation import REFILL, IrrigationPlan, irrigated_mask
-from planner.vehicle import Track, Vehicle, acceptance_radius, drive
+from planner.vehicle import Track, Vehicle, drive
 
 __all__ = ["Route", "RouteParams", "plan_route"]
 
@@ -45,13 +50,13 @@ KINDS = ("waypoint", "manoeuvre", "stop")
 class RouteParams:
     """How routes are shaped; distances in metres, angles in degrees."""
 
-    turn_radius: float = 1.0
+    turn_radius: float = 1.5
     sharp_turn: float = 100.0
     start_turn: float = 60.0
-    clearance: float = 0.25
-    spacing: float = 0.5
+    corner_turn: float = 30.0
+    corner_stop_m: float = 0.8
+    clearance: float = 0.75
     flow_step: float = 0.05
-    gcs_latency_s: float = 0.1
 
 
 @dataclass(frozen=True)
@@ -60,7 +65,8 @@ class Route:
 
     ``points`` are ``(k, 2)`` cell-centre coordinates; ``flow[k]`` is the pump's share of
     full flow on the leg into point ``k``; ``hold[k]`` seconds the rover stands at point
-    ``k`` with the pump at ``hold_flow[k]``; ``kind[k]`` one of `KINDS`; ``track`` the
+    ``k`` with the pump at ``hold_flow[k]`` (the pump is off on turn manoeuvres: a stop on
+    one sprays their share standing); ``kind[k]`` one of `KINDS`; ``track`` the
     model's drive of the route (holds included) and ``incursion`` the deepest point of it
     inside non-drivable ground, in metres (0 when the track keeps to drivable ground).
     """
@@ -161,9 +167,49 @@ def _needed(vs: list[_Vertex]) -> list[_Vertex]:
     return keep
 
 
-def _curve_clear(field: FieldGrid, curve: Curve, margin: float, cell: float) -> bool:
-    cells = _to_cells(curve.sample(0.1), cell)
-    return bool((clearance_at(field, cells[:, 0], cells[:, 1]) >= margin).all())
+def _stops_off_corners(vs: list[_Vertex], rp: RouteParams, cell: float) -> list[_Vertex]:
+    """Move each stop that sits on a corner back along its incoming leg."""
+    out = [vs[0]]
+    back = rp.corner_stop_m * cell
+    for k in range(1, len(vs)):
+        vx = vs[k]
+        leg = float(np.hypot(*(vx.at - out[-1].at)))
+        turn = _turn(out[-1].at, vx.at, vs[k + 1].at) if k < len(vs) - 1 else 0.0
+        if vx.kind == STOP and rp.corner_turn < turn <= rp.sharp_turn and leg > back + 0.3:
+            at = vx.at + (out[-1].at - vx.at) / leg * back
+            out.append(_Vertex(at, vx.flow, vx.hold, vx.hold_flow, STOP))
+            out.append(_Vertex(vx.at, vx.flow, 0.0, 0.0, WAYPOINT))
+        else:
+            out.append(vx)
+    return out
+
+
+def _densify(pts: NDArray[np.float64], step: float = 0.1) -> NDArray[np.float64]:
+    """Points along a polyline at most ``step`` apart."""
+    seg = np.diff(pts, axis=0)
+    n = np.maximum(np.ceil(np.hypot(seg[:, 0], seg[:, 1]) / step).astype(np.int64), 1)
+    idx = np.repeat(np.arange(len(seg)), n)
+    frac = (np.arange(n.sum()) - np.repeat(np.cumsum(n) - n, n) + 1) / np.repeat(n, n)
+    return np.vstack([pts[:1], pts[idx] + seg[idx] * frac[:, None]])
+
+
+def _clearances(
+    field: FieldGrid,
+    curves: list[Curve],
+    cell: float,
+    near: NDArray[np.float64] | None,
+    step: float = 0.1,
+) -> tuple[float, float]:
+    """Least clearance of the curves and of the corners PX4 drives them by: away from
+    ``near``, and within 1.5 m of it (a refill point, which must be reached)."""
+    pts = np.vstack([np.vstack([c.sample(step), _densify(c.polygon(), step)]) for c in curves])
+    cells = _to_cells(pts, cell)
+    clear = clearance_at(field, cells[:, 0], cells[:, 1])
+    if near is None:
+        return float(clear.min()), math.inf
+    close = np.hypot(*(pts - near).T) < 1.5
+    far = float(clear[~close].min()) if (~close).any() else math.inf
+    return far, float(clear[close].min()) if close.any() else math.inf
 
 
 _OFFSETS = (0.0, 0.5, 1.0, 1.5, 2.0, 3.0, 4.0)
@@ -215,13 +261,32 @@ def _manoeuvre(
                         candidates.append((total, back, ahead, [first, second]))
     # Shortest first; between equals, the one that leaves and rejoins the route latest.
     candidates.sort(key=lambda c: (round(c[0], 3), c[1] + c[2]))
-    for _, back, ahead, curves in candidates:
-        if all(_curve_clear(field, c, margin, cell) for c in curves):
-            points: list[NDArray[np.float64]] = []
-            for curve in curves:
-                sampled = list(curve.sample(params.spacing))
-                points.extend(sampled[1:] if points else sampled)
-            return points, back, ahead
+    near = at if through else None
+    own = float(clearance_at(field, *_to_cells(at[None, :], cell).T)[0]) if through else math.inf
+    # The full clearance first; where the field is too tight for it, less (PX4 strays up
+    # to about 0.6 m from such curves: the route's forecast track shows how close it gets).
+    seen: list[tuple[float, float]] = []
+    for level, need in enumerate(
+        sorted({margin, min(margin, 0.5), min(margin, 0.3)}, reverse=True)
+    ):
+        for k, (_length, back, ahead, curves) in enumerate(candidates):
+            if level == 0:
+                # A coarse look first: most candidates fail it, and it is cheap.
+                far, close = _clearances(field, curves, cell, near, step=0.5)
+                lowest = min(margin, 0.3)
+                if far < lowest - 0.1 or close < min(lowest, max(own - 0.1, 0.05)) - 0.1:
+                    seen.append((far, close))
+                    continue
+                seen.append(_clearances(field, curves, cell, near))
+            elif k >= len(seen):
+                break
+            far, close = seen[k]
+            if far >= need and close >= min(need, max(own - 0.1, 0.05)):
+                points: list[NDArray[np.float64]] = []
+                for curve in curves:
+                    corners = list(curve.polygon())
+                    points.extend(corners[1:] if points else corners)
+                return points, back, ahead
     return None
 
 
@@ -246,7 +311,7 @@ def plan_route(
     v = vehicle or Vehicle(speed=plan.speed)
     rp = params or RouteParams()
     cell = field.cell_size
-    vs = _needed(_vertices(plan, rp, cell))
+    vs = _stops_off_corners(_needed(_vertices(plan, rp, cell)), rp, cell)
     out: list[_Vertex] = []
 
     def where(at: NDArray[np.float64]) -> str:
@@ -267,21 +332,24 @@ def plan_route(
             k -= 1
         return float(np.hypot(*(at - out[k].at))) - 0.3
 
-    def room_ahead(k: int) -> tuple[float, int]:
-        """How far along the outgoing leg a curve may rejoin it, and its last vertex."""
+    def room_ahead(k: int, over_stops: bool = False) -> tuple[float, int]:
+        """How far along the outgoing leg a curve may rejoin it, and its last vertex.
+
+        ``over_stops`` lets it pass stops on the way (at the start: their water is lost,
+        which the forecast then shows, rather than no way to set off at all)."""
         j = k + 1
         while (
             j < len(vs) - 1
-            and vs[j].kind == WAYPOINT
+            and (vs[j].kind == WAYPOINT or over_stops)
             and _turn(vs[k].at, vs[j].at, vs[j + 1].at) < 1e-6
         ):
             j += 1
         return float(np.hypot(*(vs[j].at - vs[k].at))) - 0.3, j
 
-    def turn_at(k: int, heading_in: float, through: bool) -> int:
+    def turn_at(k: int, heading_in: float, through: bool, over_stops: bool = False) -> int:
         """Replace the corner at vertex ``k`` by a curve; returns the next vertex to take."""
         vx = vs[k]
-        ahead_room, last = room_ahead(k)
+        ahead_room, last = room_ahead(k, over_stops)
         found = _manoeuvre(
             field,
             vx.at,
@@ -294,18 +362,23 @@ def plan_route(
             through,
         )
         if found is None:
-            raise NoPathError(
+            raise TurnError(
                 f"the rover cannot turn at {where(vx.at)}: no curve of {rp.turn_radius:g} m "
-                f"radius stays {rp.clearance:g} m clear of obstacles, water and the field edge"
+                "radius stays clear of obstacles, water and the field edge",
+                (round(-vx.at[0] / cell), round(vx.at[1] / cell)),
             )
         points, back, ahead = found
         while len(out) > 1 and float(np.hypot(*(vx.at - out[-1].at))) < back - 1e-6:
             out.pop()
+        # The pump is off while turning: a stop on the turn sprays, standing, what the
+        # replaced leg would have sprayed on the move (flow x time at full flow).
+        leg = float(np.hypot(*(vx.at - out[-1].at))) if out else 0.0
+        extra = vx.flow * leg / v.speed if vx.hold_flow > 0 else 0.0
         for p in points:
             if through and np.allclose(p, vx.at, atol=1e-6):
-                emit(_Vertex(p, vx.flow, vx.hold, vx.hold_flow, STOP))
+                emit(_Vertex(p, 0.0, vx.hold + extra, vx.hold_flow, STOP))
             else:
-                emit(_Vertex(p, vx.flow, 0.0, 0.0, MANOEUVRE))
+                emit(_Vertex(p, 0.0, 0.0, 0.0, MANOEUVRE))
         # Vertices the curve rejoined beyond are consumed; their flow carries on.
         nxt = k + 1
         while nxt < last and float(np.hypot(*(vs[nxt].at - vx.at))) <= ahead + 1e-6:
@@ -318,7 +391,7 @@ def plan_route(
         off = abs((_bearing(vs[0].at, vs[1].at) - heading + math.pi) % (2 * math.pi) - math.pi)
         if math.degrees(off) > rp.start_turn:
             try:
-                k = turn_at(0, heading, through=False)
+                k = turn_at(0, heading, through=False, over_stops=True)
             except NoPathError:
                 raise NoPathError(
                     f"the rover faces {math.degrees(heading) % 360:.0f} deg at {where(vs[0].at)} "
@@ -335,7 +408,7 @@ def plan_route(
         k += 1
     pts = np.array([vx.at for vx in out])
     hold = np.array([vx.hold for vx in out])
-    pts = _aim_stops(pts, hold, v, rp)
+    pts = _aim_stops(pts, hold, v)
     start_heading = (
         heading if heading is not None else (_bearing(pts[0], pts[1]) if len(pts) > 1 else 0.0)
     )
@@ -361,24 +434,20 @@ def plan_route(
 
 
 def _aim_stops(
-    pts: NDArray[np.float64], hold: NDArray[np.float64], v: Vehicle, rp: RouteParams
+    pts: NDArray[np.float64], hold: NDArray[np.float64], v: Vehicle
 ) -> NDArray[np.float64]:
-    """Move each stop waypoint ahead so that the rover comes to rest on it.
+    """Move each stop waypoint ahead so that the rover comes to rest on its cell.
 
-    PX4 accepts the waypoint ``acceptance_radius`` early; the ground station then holds
-    the rover, which brakes over ``speed**2 / (2 * decel)`` after a ``gcs_latency_s``.
+    A stop ends a part of the mission: PX4 accepts the waypoint ``nav_acc_rad`` early and
+    brakes over ``speed**2 / (2 * decel)``.
     """
     out = pts.copy()
-    brake = v.speed**2 / (2 * v.decel) + v.speed * rp.gcs_latency_s
+    shift = max(v.nav_acc_rad - v.speed**2 / (2 * v.decel), 0.0)
     for k in np.flatnonzero(hold > 0):
-        if k == 0 or k == len(pts) - 1:
+        if k == 0:
             continue
-        prev, here, nxt = pts[k - 1], pts[k], pts[k + 1]
-        leg = here - prev
+        leg = pts[k] - pts[k - 1]
         length = float(np.hypot(*leg))
-        if length < 1e-6:
-            continue
-        early = acceptance_radius(v, tuple(prev), tuple(here), tuple(nxt))
-        shift = max(early - brake, 0.0)
-        out[k] = here + leg / length * shift
+        if length > 1e-6:
+            out[k] = pts[k] + leg / length * shift
     return out

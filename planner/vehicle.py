@@ -17,9 +17,12 @@ The model follows PX4's rover code (``rover_ackermann``: auto mode, position con
   (measured on SIH: 0.85 m/s starts in 1.7 s, 0.7 m/s sits still for about 40 s while the
   speed integrator winds up; the model never starts below it). The last waypoint is
   approached at ``decel`` to a stop.
-* **Holds.** ``holds[k]`` seconds of standstill once waypoint ``k`` is reached: the ground
-  station switches the rover to HOLD there (PX4's rover orbits a waypoint during
-  NAV_DELAY instead of stopping; see ``docs/rover.md``).
+* **Stops.** ``holds[k]`` seconds of standstill at waypoint ``k``. PX4's rover stands
+  still only at the end of a mission (it orbits a waypoint during NAV_DELAY, and HOLD
+  engaged on the move makes it circle back to where HOLD began; see ``docs/rover.md``),
+  so the ground station ends a mission at each stop and uploads the next part after it:
+  a stop waypoint is approached like a mission's last one, braking to a standstill
+  inside ``nav_acc_rad``, and the next part's first waypoint is where the rover stands.
 
 Positions are metres north and east of any origin; headings are bearings in radians
 (0 north, pi / 2 east), as in PX4.
@@ -267,6 +270,7 @@ def drive(
     reached = np.full(len(wps), -1, dtype=np.int64)
     samples: list[tuple[float, float, float, float, float, int, bool]] = []
     current, start, hold_left, held_at, t = 0, pos, 0.0, -1, 0.0
+    resume_here = False
     completed = False
     while t <= max_seconds:
         samples.append(
@@ -281,16 +285,20 @@ def drive(
             )
         )
         last = current == len(wps) - 1
+        ends = last or current in holds  # a stop ends one part of the mission
         wp = (float(wps[current, 0]), float(wps[current, 1]))
-        nxt = None if last else (float(wps[current + 1, 0]), float(wps[current + 1, 1]))
+        nxt = None if ends else (float(wps[current + 1, 0]), float(wps[current + 1, 1]))
         dist = math.hypot(wp[0] - s.north, wp[1] - s.east)
         if hold_left <= 0 and reached[current] < 0 and dist <= acceptance_radius(v, start, wp, nxt):
             reached[current] = len(samples) - 1
             hold_left, held_at = holds.get(current, 0.0), current
+            resume_here = hold_left > 0
             samples[-1] = (*samples[-1][:5], current, hold_left > 0)
             if not last:
                 start, current = wp, current + 1
                 continue
+        if resume_here and hold_left <= 0:  # the next part begins where the rover stands
+            start, resume_here = (s.north, s.east), False
         done = reached[-1] >= 0
         if done and s.speed <= 1e-3 and hold_left <= 0:
             completed = True
@@ -299,8 +307,8 @@ def drive(
             hold_left -= dt
             step(v, s, target=None, leg_start=start, target_speed=0.0, dt=dt)
         else:
-            # PX4 brakes to a stop on the final waypoint.
-            speed = min(v.speed, math.sqrt(2 * v.decel * dist)) if last else v.speed
+            # PX4 brakes to a stop on the final waypoint (of a mission or of a part).
+            speed = min(v.speed, math.sqrt(2 * v.decel * dist)) if ends else v.speed
             step(v, s, target=wp, leg_start=start, target_speed=speed, dt=dt)
         t += dt
     arr = np.array(samples, dtype=np.float64).reshape(-1, 7)

@@ -39,7 +39,10 @@ def test_a_small_pump_makes_the_rover_stop_to_spray() -> None:
 
 
 def test_refill_detour_when_the_tank_runs_short() -> None:
-    p = irrigation_plan(STRIP, PATH, DROUGHT, IrrigationParams(tank_litres=3.0, pump_l_per_s=0.5))
+    # (The strip is too narrow to turn round in: the room check is off for these tests.)
+    p = irrigation_plan(
+        STRIP, PATH, DROUGHT, IrrigationParams(tank_litres=3.0, pump_l_per_s=0.5, turn_room=0)
+    )
     # Step (1,2) uses 2 of 3 L; (1,3) needs 4: spray the last 1 L, drive to (1,1) beside
     # the water, refill, come back and spray the remaining 3 L.
     assert p.cells.tolist() == [[1, 1], [1, 2], [1, 3], [1, 2], [1, 1], [1, 2], [1, 3], [1, 4]]
@@ -52,7 +55,7 @@ def test_refill_detour_when_the_tank_runs_short() -> None:
 
 
 def test_a_cell_needing_more_than_a_tank_refills_several_times() -> None:
-    p = irrigation_plan(STRIP, PATH, DROUGHT, IrrigationParams(tank_litres=1.5))
+    p = irrigation_plan(STRIP, PATH, DROUGHT, IrrigationParams(tank_litres=1.5, turn_room=0))
     assert p.total_litres == pytest.approx(6.0) and p.shortfall_litres == 0.0
     assert p.refills == 3  # 6 L from a 1.5 L tank: the first fill and three refills
     assert (p.litres <= 1.5 + 1e-12).all()
@@ -63,7 +66,7 @@ def test_a_cell_needing_more_than_a_tank_refills_several_times() -> None:
 
 def test_no_water_means_a_shortfall_not_a_detour() -> None:
     dry = FieldGrid(np.where(STRIP.terrain == 3, 4, STRIP.terrain).astype(np.uint8), 2.0)
-    p = irrigation_plan(dry, PATH, DROUGHT, IrrigationParams(tank_litres=3.0))
+    p = irrigation_plan(dry, PATH, DROUGHT, IrrigationParams(tank_litres=3.0, turn_room=0))
     assert p.refills == 0 and p.total_litres == 3.0 and p.shortfall_litres == 3.0
 
 
@@ -72,3 +75,10 @@ def test_irrigation_parameters_are_validated() -> None:
         IrrigationParams(dry_threshold=1.5)
     with pytest.raises(ParameterError, match="pump_l_per_s must be in"):
         IrrigationParams(pump_l_per_s=0.0)
+
+
+def test_refill_points_need_room_to_turn_round() -> None:
+    # Beside the water of the strip a rover cannot turn in a 2.25 m circle: no detour,
+    # the missing water is reported instead.
+    p = irrigation_plan(STRIP, PATH, DROUGHT, IrrigationParams(tank_litres=3.0))
+    assert p.refills == 0 and p.shortfall_litres == 3.0
