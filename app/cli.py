@@ -71,6 +71,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--port", type=int, default=8000, help="port (default 8000)")
 
     sub.add_parser("sim-rover", help="run a simulated PX4 rover (see fieldant sim-rover -h)")
+    sub.add_parser("sim-sensor", help="a simulated drought sensor for PX4 SITL (see -h)")
 
     b = sub.add_parser("bench", help="benchmark the planner on every benchmark map")
     b.add_argument("--quick", action="store_true", help="fewer seeds and smaller runs")
@@ -157,6 +158,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         from app.rover.sim import main as sim_main
 
         return sim_main(args_list[1:])
+    if args_list[:1] == ["sim-sensor"]:
+        from app.rover.sim.sensor import main as sensor_main
+
+        return sensor_main(args_list[1:])
     try:
         args = build_parser().parse_args(argv)
         if args.command == "plan":

@@ -9,6 +9,7 @@ from pathlib import Path
 
 from fastapi import FastAPI
 from fastapi.staticfiles import StaticFiles
+from sqlalchemy.orm import Session, sessionmaker
 
 from app.api import api_router
 from app.config import Settings, get_settings
@@ -16,7 +17,9 @@ from app.db import make_engine, session_factory, session_scope
 from app.errors import BodyLimit, install_handlers
 from app.jobs.runner import LocalWorkerPool
 from app.migrate import upgrade_to_head
-from app.rover.link import Recording, RoverLink
+from app.rover.link import LinkHooks, PumpWiring, RoverLink
+from app.rover.state import Sample
+from app.work import CpuPool
 
 log = logging.getLogger("fieldant")
 STATIC_DIR = Path(__file__).resolve().parents[1] / "static"
@@ -39,22 +42,41 @@ def _demo_field(settings: Settings, factory: object) -> None:
             log.info("created the demo field")
 
 
-async def _store_recording(factory: object, recording: Recording) -> None:
-    from fastapi.concurrency import run_in_threadpool
-
+def _rover_link(settings: Settings, factory: sessionmaker[Session]) -> RoverLink:
+    """The link with hooks that write its track and cruise, and the mission to take up."""
     from app.services import missions
 
-    def store() -> None:
-        with session_scope(factory) as s:  # type: ignore[arg-type]
-            cruise = missions.store_recording(session=s, recording=recording)
+    def save_samples(mission_id: int, samples: list[Sample]) -> None:
+        with session_scope(factory) as s:
+            missions.save_samples(session=s, mission_id=mission_id, samples=samples)
+
+    def finish(mission_id: int, status: str, reason: str | None) -> None:
+        with session_scope(factory) as s:
+            cruise = missions.store_cruise(
+                session=s, settings=settings, mission_id=mission_id, status=status, reason=reason
+            )
             log.info(
-                "recorded cruise %s of mission %s (%s)",
-                cruise and cruise.id,
-                recording.mission_id,
-                recording.status,
+                "recorded cruise %s of mission %s (%s)", cruise and cruise.id, mission_id, status
             )
 
-    await run_in_threadpool(store)
+    with factory() as s:
+        live = missions.latest_live(session=s)
+        resume = missions.active_of(live) if live is not None else None
+    assert settings.rover_url is not None
+    return RoverLink(
+        settings.rover_url,
+        LinkHooks(save_samples=save_samples, finish=finish),
+        connect_timeout_s=settings.rover_timeout_s,
+        lost_timeout_s=settings.rover_lost_timeout_s,
+        pump=PumpWiring(
+            servo=settings.pump_servo,
+            pwm_off=settings.pump_pwm_off,
+            pwm_full=settings.pump_pwm_full,
+            actuator_index=settings.pump_actuator_index,
+            off_value=settings.pump_off_value,
+        ),
+        resume=resume,
+    )
 
 
 def create_app(settings: Settings | None = None) -> FastAPI:
@@ -73,24 +95,23 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             settings.sqlalchemy_url, factory, settings.workers, settings.progress_interval_s
         )
         pool.start()
+        cpu = CpuPool(settings.cpu_workers)
         rover = None
         if settings.rover_url:
-            rover = RoverLink(
-                settings.rover_url,
-                connect_timeout_s=settings.rover_timeout_s,
-                on_recording=lambda rec: _store_recording(factory, rec),
-            )
-            await rover.start()
+            rover = _rover_link(settings, factory)
+            rover.start()
         app.state.rover = rover
         app.state.settings = settings
         app.state.engine = engine
         app.state.session_factory = factory
         app.state.jobs = pool
+        app.state.cpu = cpu
         try:
             yield
         finally:
             if rover is not None:
-                await rover.stop()
+                rover.stop()
+            cpu.stop()
             pool.stop()
             engine.dispose()
 

@@ -8,13 +8,60 @@ import numpy as np
 
 from planner import FieldGrid, GeoReference, PlanResult, RoundResult
 from planner.irrigation import ACTIONS
+from planner.route import KINDS, Route
 
 
-def round_to_dict(r: RoundResult, georef: GeoReference | None = None) -> dict[str, Any]:
+def drive_to_dict(
+    route: Route,
+    georef: GeoReference,
+    pump_l_per_s: float,
+    spray_radius: int,
+    shape: tuple[int, int],
+) -> dict[str, Any]:
+    """The route as the rover drives it: waypoints with pump and stops, and the forecast."""
+    pts = route.points
+    lat, lon = georef.cell_to_latlon(pts[:, 0], pts[:, 1])
+    track = route.track_cells[:: max(1, len(route.track_cells) // 2000)]
+    tlat, tlon = georef.cell_to_latlon(track[:, 0], track[:, 1])
+    sprayed = route.sprayed(shape, spray_radius)
+    return {
+        "metres": round(route.metres, 2),
+        "seconds": round(route.seconds, 1),
+        "litres": round(route.litres(pump_l_per_s), 3),
+        "incursion_m": round(route.incursion, 3),
+        "sprayed_cells": int(sprayed.sum()),
+        "waypoints": [
+            {
+                "row": round(float(pts[k, 0]), 4),
+                "col": round(float(pts[k, 1]), 4),
+                "lat": round(float(lat[k]), 8),
+                "lon": round(float(lon[k]), 8),
+                "flow": round(float(route.flow[k]), 3),
+                "hold": round(float(route.hold[k]), 2),
+                "hold_flow": round(float(route.hold_flow[k]), 3),
+                "kind": KINDS[int(route.kind[k])],
+            }
+            for k in range(len(pts))
+        ],
+        "track": [
+            [round(float(a), 8), round(float(b), 8)] for a, b in zip(tlat, tlon, strict=True)
+        ],
+    }
+
+
+def round_to_dict(
+    r: RoundResult,
+    georef: GeoReference | None = None,
+    *,
+    pump_l_per_s: float = 0.2,
+    spray_radius: int = 1,
+    shape: tuple[int, int] | None = None,
+) -> dict[str, Any]:
     """The round in the JSON shape of ``fieldant plan --json`` (lengths in cells).
 
     With a geo-reference (the service), it adds the path in latitude/longitude, lengths in
-    metres and the irrigation plan step by step.
+    metres, the irrigation plan step by step and, when the round has a route, how the
+    rover drives it (``drive``; ``drive_error`` says why a round has none).
     """
     c = r.convergence
     water = r.irrigation
@@ -36,12 +83,18 @@ def round_to_dict(r: RoundResult, georef: GeoReference | None = None) -> dict[st
                     "lon": round(float(slon[k]), 8),
                     "metres": round(float(water.metres[k]), 3),
                     "litres": round(float(water.litres[k]), 4),
-                    "speed": round(float(water.speed[k]), 4),
+                    "flow": round(float(water.flow[k]), 4),
+                    "dwell": round(float(water.dwell[k]), 3),
                     "action": ACTIONS[int(water.action[k])],
                 }
                 for k, cell in enumerate(water.cells)
             ],
             "shortfall_litres": round(water.shortfall_litres, 4),
+            "speed": water.speed,
+            "drive": None
+            if r.route is None or shape is None
+            else drive_to_dict(r.route, georef, pump_l_per_s, spray_radius, shape),
+            "drive_error": r.route_error,
         }
     return extra | {
         "round": r.round,

@@ -2,8 +2,8 @@
 
 from fastapi import APIRouter
 
-from app.api import cruises, fields, jobs, plans, readings, rover
+from app.api import cruises, fields, jobs, missions, plans, readings, rover
 
 api_router = APIRouter(prefix="/api")
-for module in (fields, readings, plans, jobs, cruises, rover):
+for module in (fields, readings, plans, jobs, cruises, missions, rover):
     api_router.include_router(module.router)

@@ -2,7 +2,7 @@ from __future__ import annotations
 
 from fastapi import APIRouter, status
 
-from app.deps import JobsDep, SessionDep, WriteAccess
+from app.deps import JobsDep, SessionDep, SettingsDep, WriteAccess
 from app.schemas.plan import PlanCreate, PlanRead
 from app.services import fields, plans
 
@@ -12,10 +12,12 @@ router = APIRouter(tags=["plans"])
 @router.post(
     "/fields/{field_id}/plans", status_code=status.HTTP_202_ACCEPTED, dependencies=[WriteAccess]
 )
-def create_plan(session: SessionDep, backend: JobsDep, field_id: int, data: PlanCreate) -> PlanRead:
+def create_plan(
+    session: SessionDep, settings: SettingsDep, backend: JobsDep, field_id: int, data: PlanCreate
+) -> PlanRead:
     """Queue a plan; it uses the field's cruise history and readings. Poll its job."""
     field = fields.get(session=session, field_id=field_id)
-    plan, _ = plans.create(session=session, field=field, data=data)
+    plan, _ = plans.create(session=session, field=field, data=data, settings=settings)
     session.commit()
     backend.notify()
     return plans.read(session=session, plan=plan)

@@ -23,6 +23,7 @@ from app.services.fields import georef_of, grid_of
 from app.services.history import field_state
 from app.services.plans import planner_params
 from planner import PlanCancelled, PlannerError, plan
+from planner.vehicle import Vehicle
 
 log = logging.getLogger("fieldant.worker")
 
@@ -86,8 +87,18 @@ def run_job(db_url: str, job_id: int, progress_interval: float = 0.25) -> None:
             seed=seed,
             state=state,
             callback=progress,
+            vehicle=Vehicle(speed=params.irrigation.speed),
         )
-        rounds_json = [round_to_dict(r, georef) for r in result.rounds]
+        rounds_json = [
+            round_to_dict(
+                r,
+                georef,
+                pump_l_per_s=params.irrigation.pump_l_per_s,
+                spray_radius=params.spray_radius,
+                shape=grid.shape,
+            )
+            for r in result.rounds
+        ]
         with session_scope(factory) as s:
             s.execute(update(Plan).where(Plan.id == record.id).values(result=rounds_json))
             s.execute(

@@ -3,8 +3,8 @@
 from app.models.cruise import Cruise
 from app.models.field import Field
 from app.models.job import Job
-from app.models.mission import Mission
+from app.models.mission import Mission, MissionSample
 from app.models.plan import Plan
 from app.models.reading import Reading
 
-__all__ = ["Cruise", "Field", "Job", "Mission", "Plan", "Reading"]
+__all__ = ["Cruise", "Field", "Job", "Mission", "MissionSample", "Plan", "Reading"]

@@ -3,16 +3,27 @@ from __future__ import annotations
 from datetime import datetime
 from typing import Any
 
-from sqlalchemy import JSON, Float, ForeignKey, Integer, String, Text
+from sqlalchemy import JSON, Float, ForeignKey, Index, Integer, String, Text
 from sqlalchemy.orm import Mapped, mapped_column
 
 from app.db import Base, UTCDateTime, utcnow
+
+UPLOADED, RUNNING, COMPLETE, STOPPED, INTERRUPTED = (
+    "uploaded",
+    "running",
+    "complete",
+    "stopped",
+    "interrupted",
+)
+ENDED = (COMPLETE, STOPPED, INTERRUPTED)
 
 
 class Mission(Base):
     """A plan round uploaded to the rover and verified by read-back.
 
-    ``state``: uploaded, running, complete, stopped or interrupted.
+    ``state``: uploaded, running, complete, stopped or interrupted. ``stops`` are the holds
+    the ground station makes (`app.rover.builder.Stop`); ``forecast`` is what the route
+    model says the rover will do (metres, seconds, litres).
     """
 
     __tablename__ = "mission"
@@ -35,3 +46,30 @@ class Mission(Base):
         ForeignKey("cruise.id", ondelete="SET NULL"), nullable=True
     )
     stop_method: Mapped[str | None] = mapped_column(Text, nullable=True)
+    parts: Mapped[list[list[dict[str, Any]]]] = mapped_column(JSON, default=list)
+    stops: Mapped[list[dict[str, Any]]] = mapped_column(JSON, default=list)
+    forecast: Mapped[dict[str, Any]] = mapped_column(JSON, default=dict)
+    reason: Mapped[str | None] = mapped_column(Text, nullable=True)
+
+    @property
+    def part_count(self) -> int:
+        return len(self.parts)
+
+
+class MissionSample(Base):
+    """One point of a mission's driven track, written while the rover drives.
+
+    ``flow`` is the pump's share of full flow read back from the vehicle; ``drought`` the
+    rover sensor's reading taken there, when the sample is a reading.
+    """
+
+    __tablename__ = "mission_sample"
+    __table_args__ = (Index("ix_mission_sample_mission_t", "mission_id", "t"),)
+
+    id: Mapped[int] = mapped_column(Integer, primary_key=True)
+    mission_id: Mapped[int] = mapped_column(ForeignKey("mission.id", ondelete="CASCADE"))
+    t: Mapped[float] = mapped_column(Float)
+    lat: Mapped[float] = mapped_column(Float)
+    lon: Mapped[float] = mapped_column(Float)
+    flow: Mapped[float] = mapped_column(Float)
+    drought: Mapped[float | None] = mapped_column(Float, nullable=True)

@@ -9,7 +9,11 @@ from app.db import Base, UTCDateTime, utcnow
 
 
 class Reading(Base):
-    """One sensor reading, stored as measured and as the drought index of its cell."""
+    """One sensor reading, stored as measured and as the drought index of its cell.
+
+    A rover's sensor reads many times per cell: a cruise stores one reading per cell, the
+    mean of ``samples`` readings, at the time of the last.
+    """
 
     __tablename__ = "reading"
     __table_args__ = (Index("ix_reading_field_time", "field_id", "measured_at"),)
@@ -28,4 +32,5 @@ class Reading(Base):
     kind: Mapped[str] = mapped_column(String(20))
     value: Mapped[float] = mapped_column(Float)
     drought: Mapped[float] = mapped_column(Float)
+    samples: Mapped[int] = mapped_column(Integer, default=1)
     created_at: Mapped[datetime] = mapped_column(UTCDateTime(), default=utcnow)

@@ -1,10 +1,20 @@
-"""A plan round becomes a PX4 rover mission (PLANNER.md section 7 on the vehicle).
+"""A plan round becomes missions a PX4 rover really executes (see docs/rover.md).
 
-The round's irrigation steps (path cells, detours to water, litres and speeds) are cut
-into legs of constant speed and pump state that run straight: a waypoint ends each leg;
-between legs come DO_CHANGE_SPEED and DO_SET_ACTUATOR items (frame 2, as PX4 requires),
-and at a refill point a NAV_DELAY for the refill. No TAKEOFF, LAND, DO_SET_SERVO or
-DO_SET_RELAY ever (PX4 rovers refuse or misbehave on them).
+The round's irrigation steps become a drivable route (`planner.route.plan_route`, with the
+vehicle's own parameters and the heading it faces at upload): straight legs, Dubins
+curves where it must turn round, and stops. A PX4 rover stands still only at the end of
+a mission (it orbits its waypoint during NAV_DELAY, and HOLD engaged on the move makes it
+circle back), so the route is cut into parts that end at its stops. Each part holds
+
+* DO_CHANGE_SPEED to the cruise speed (a PX4 rover cannot start much slower);
+* a NAV_WAYPOINT (frame 6) per route point, and before each leg whose pump flow differs
+  a DO_SET_ACTUATOR (frame 2) with the flow as the actuator value (``off`` .. ``on``);
+* after its last waypoint, the pump as the stop wants it (full flow to spray standing,
+  off to refill), or off at the end of the route.
+
+The ground station waits out each stop and then uploads and starts the next part
+(`BuiltMission.stops` says how long). No TAKEOFF, LAND, DO_SET_SERVO or DO_SET_RELAY ever
+(PX4 rovers refuse or misbehave on them).
 """
 
 from __future__ import annotations
@@ -13,144 +23,197 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
+import numpy as np
+from numpy.typing import NDArray
+
 from app.rover.protocol import (
     DO_CHANGE_SPEED,
     DO_SET_ACTUATOR,
     FRAME_GLOBAL_RELATIVE_ALT_INT,
     FRAME_MISSION,
-    NAV_DELAY,
     NAV_WAYPOINT,
     MissionItemSpec,
 )
+from planner import FieldGrid, GeoReference, IrrigationPlan, PlannerError
+from planner.irrigation import ACTIONS
+from planner.route import Route, plan_route
+from planner.vehicle import Vehicle
 
 NAN = math.nan
 
 
 @dataclass(frozen=True)
 class MissionSettings:
-    acceptance_radius_m: float = 0.5
+    """How the rover's pump is wired and how many items it holds."""
+
     pump_actuator_index: int = 0
     pump_on: float = 1.0
     pump_off: float = -1.0
-    refill_seconds: float = 60.0
-    speed_step: float = 0.05
     capacity: int = 2000
+    acceptance_radius_m: float = 0.5
+
+    def pump_value(self, flow: float) -> float:
+        """The actuator value that runs the pump at ``flow`` (0..1) of its full flow."""
+        return round(self.pump_off + flow * (self.pump_on - self.pump_off), 4)
+
+
+@dataclass(frozen=True)
+class Stop:
+    """After part ``part`` of the mission the rover stands ``seconds`` (pump as it left it)."""
+
+    part: int
+    seconds: float
+    refill: bool
+
+    def as_dict(self) -> dict[str, Any]:
+        return {"part": self.part, "seconds": self.seconds, "refill": self.refill}
+
+
+@dataclass(frozen=True)
+class BuiltMission:
+    parts: list[list[MissionItemSpec]]
+    stops: list[Stop]
+    route: Route
+    litres: float
+
+    @property
+    def items(self) -> list[MissionItemSpec]:
+        """Every part's items in one numbered list (the record, and mission files)."""
+        flat = [it for part in self.parts for it in part]
+        return [
+            MissionItemSpec(**{**it.as_dict(), "seq": k, "current": int(k == 0)})
+            for k, it in enumerate(flat)
+        ]
+
+    @property
+    def waypoints(self) -> int:
+        return sum(1 for it in self.items if it.command == NAV_WAYPOINT)
+
+    def forecast(self) -> dict[str, float]:
+        """What the rover will do: metres, seconds (stops included) and litres sprayed."""
+        return {
+            "metres": round(self.route.metres, 2),
+            "seconds": round(self.route.seconds, 1),
+            "litres": round(self.litres, 3),
+            "incursion_m": round(self.route.incursion, 3),
+        }
 
 
 class MissionError(ValueError):
     """The round cannot become a valid mission; the message says why."""
 
 
-@dataclass(frozen=True)
-class Step:
-    row: int
-    col: int
-    lat: float
-    lon: float
-    speed: float
-    pump: bool
-    refill: bool
-
-
-def _steps(irrigation: list[dict[str, Any]], speed_step: float) -> list[Step]:
-    """Irrigation entries as steps, merging repeats of one cell (spray resumed in place)."""
-    out: list[Step] = []
-    for entry in irrigation:
-        speed = max(round(entry["speed"] / speed_step) * speed_step, speed_step)
-        step = Step(
-            entry["row"],
-            entry["col"],
-            entry["lat"],
-            entry["lon"],
-            round(speed, 3),
-            entry["action"] == "spray" and entry["litres"] > 0,
-            entry["action"] == "refill",
-        )
-        if out and (out[-1].row, out[-1].col) == (step.row, step.col):
-            prev = out[-1]
-            out[-1] = Step(
-                prev.row,
-                prev.col,
-                prev.lat,
-                prev.lon,
-                prev.speed,
-                prev.pump or step.pump,
-                prev.refill or step.refill,
-            )
-            continue
-        out.append(step)
-    return out
-
-
-def _is_corner(steps: list[Step], k: int) -> bool:
-    """A waypoint is needed at step k: the leg after it differs from the leg into it."""
-    if k == 0 or k == len(steps) - 1 or steps[k].refill:
-        return True
-    a, b, c = steps[k - 1], steps[k], steps[k + 1]
-    turn = (b.row - a.row, b.col - a.col) != (c.row - b.row, c.col - b.col)
-    return turn or b.speed != c.speed or b.pump != c.pump
+def irrigation_of(result: dict[str, Any]) -> IrrigationPlan:
+    """The planner's irrigation plan back from a stored round result."""
+    steps = result["irrigation"]
+    if not steps:
+        raise MissionError("the round has no irrigation steps")
+    action = {name: k for k, name in enumerate(ACTIONS)}
+    return IrrigationPlan(
+        cells=np.array([[s["row"], s["col"]] for s in steps], dtype=np.int64),
+        metres=np.array([s["metres"] for s in steps], dtype=np.float64),
+        litres=np.array([s["litres"] for s in steps], dtype=np.float64),
+        flow=np.array([s["flow"] for s in steps], dtype=np.float64),
+        dwell=np.array([s["dwell"] for s in steps], dtype=np.float64),
+        action=np.array([action[s["action"]] for s in steps], dtype=np.int64),
+        uniform_litres=float(result.get("uniform_litres", 0.0)),
+        refills=int(result.get("refills", 0)),
+        shortfall_litres=float(result.get("shortfall_litres", 0.0)),
+        speed=float(result.get("speed", 1.0)),
+    )
 
 
 def build_mission(
-    irrigation: list[dict[str, Any]], settings: MissionSettings
+    field: FieldGrid,
+    georef: GeoReference,
+    result: dict[str, Any],
+    settings: MissionSettings,
+    *,
+    vehicle: Vehicle,
+    pump_l_per_s: float,
+    heading_deg: float | None = None,
+) -> BuiltMission:
+    """The mission for a stored round result; ``heading_deg`` is the rover's, from north.
+
+    Raises
+    ------
+    MissionError
+        When the route cannot be driven or the mission would not fit the vehicle.
+    """
+    water = irrigation_of(result)
+    heading = None
+    if heading_deg is not None and math.isfinite(heading_deg):
+        heading = math.radians(heading_deg - georef.rotation)
+    try:
+        route = plan_route(field, water, vehicle=vehicle, heading=heading)
+    except PlannerError as exc:
+        raise MissionError(str(exc)) from None
+    lat, lon = georef.cell_to_latlon(route.points[:, 0], route.points[:, 1])
+    for value, name, limit in ((lat, "latitude", 90), (lon, "longitude", 180)):
+        bad = ~np.isfinite(value) | (np.abs(value) > limit)
+        if bad.any():
+            k = int(np.flatnonzero(bad)[0])
+            raise MissionError(f"route point {k} has {name} {value[k]}, out of range")
+    stops_at = [int(k) for k in np.flatnonzero(route.hold > 0)]
+    bounds = sorted({*stops_at, len(route.points) - 1})
+    parts: list[list[MissionItemSpec]] = []
+    stops: list[Stop] = []
+    begin = 0
+    for end in bounds:
+        part = _part(route, begin, end, lat, lon, settings, vehicle.speed)
+        if len(part) > settings.capacity:
+            raise MissionError(
+                f"part {len(parts) + 1} of the mission has {len(part)} items, more than the "
+                f"vehicle's capacity of {settings.capacity}"
+            )
+        if route.hold[end] > 0:
+            stops.append(
+                Stop(len(parts), round(float(route.hold[end]), 2), bool(route.hold_flow[end] == 0))
+            )
+        parts.append(part)
+        begin = end
+    return BuiltMission(parts, stops, route, route.litres(pump_l_per_s))
+
+
+def _part(
+    route: Route,
+    begin: int,
+    end: int,
+    lat: NDArray[np.float64],
+    lon: NDArray[np.float64],
+    settings: MissionSettings,
+    speed: float,
 ) -> list[MissionItemSpec]:
-    """Mission items for one round's irrigation steps (see the module docstring)."""
-    steps = _steps(irrigation, settings.speed_step)
-    if len(steps) < 2:
-        raise MissionError("the round's path has fewer than two cells: nothing to drive")
+    """Items of the part from route point ``begin`` to the stop (or end) at ``end``."""
+    idx = float(settings.pump_actuator_index)
+    off = settings.pump_value(0.0)
     raw: list[tuple[int, int, tuple[float, float, float, float], int, int, float]] = []
 
-    def waypoint(s: Step) -> None:
-        for value, name in ((s.lat, "latitude"), (s.lon, "longitude")):
-            limit = 90 if name == "latitude" else 180
-            if not (math.isfinite(value) and -limit <= value <= limit):
-                raise MissionError(f"cell ({s.row}, {s.col}) has {name} {value}, out of range")
+    def do(command: int, params: tuple[float, float, float, float]) -> None:
+        raw.append(
+            (command, FRAME_MISSION, params, 0, 0, idx if command == DO_SET_ACTUATOR else 0.0)
+        )
+
+    do(DO_CHANGE_SPEED, (1.0, speed, -1.0, 0.0))  # 1 = ground speed
+    pump: float | None = None
+    for k in range(begin, end + 1):
+        flow = settings.pump_value(float(route.flow[k])) if k > begin else off
+        if flow != pump:
+            do(DO_SET_ACTUATOR, (flow, NAN, NAN, NAN))
+            pump = flow
         raw.append(
             (
                 NAV_WAYPOINT,
                 FRAME_GLOBAL_RELATIVE_ALT_INT,
                 (0.0, settings.acceptance_radius_m, 0.0, NAN),
-                round(s.lat * 1e7),
-                round(s.lon * 1e7),
+                round(float(lat[k]) * 1e7),
+                round(float(lon[k]) * 1e7),
                 0.0,
             )
         )
-
-    def do(command: int, params: tuple[float, float, float, float], z: float = 0.0) -> None:
-        raw.append((command, FRAME_MISSION, params, 0, 0, z))
-
-    speed: float | None = None
-    pump: bool | None = None
-    for k, step in enumerate(steps):
-        if not _is_corner(steps, k):
-            continue
-        waypoint(step)
-        if step.refill:
-            if pump:
-                do(
-                    DO_SET_ACTUATOR,
-                    (settings.pump_off, NAN, NAN, NAN),
-                    settings.pump_actuator_index,
-                )
-                pump = False
-            do(NAV_DELAY, (settings.refill_seconds, -1.0, -1.0, -1.0))
-        if k == len(steps) - 1:
-            break
-        nxt = steps[k + 1]
-        if nxt.speed != speed:
-            do(DO_CHANGE_SPEED, (1.0, nxt.speed, -1.0, 0.0))  # 1 = ground speed
-            speed = nxt.speed
-        if nxt.pump != pump:
-            value = settings.pump_on if nxt.pump else settings.pump_off
-            do(DO_SET_ACTUATOR, (value, NAN, NAN, NAN), settings.pump_actuator_index)
-            pump = nxt.pump
-    if pump:
-        do(DO_SET_ACTUATOR, (settings.pump_off, NAN, NAN, NAN), settings.pump_actuator_index)
-    if len(raw) > settings.capacity:
-        raise MissionError(
-            f"the mission has {len(raw)} items, more than the vehicle's capacity of "
-            f"{settings.capacity}"
-        )
+    held = float(route.hold[end]) > 0
+    standing = settings.pump_value(float(route.hold_flow[end])) if held else off
+    do(DO_SET_ACTUATOR, (standing, NAN, NAN, NAN))
     return [
         MissionItemSpec(seq, frame, command, int(seq == 0), 1, *params, x, y, z)
         for seq, (command, frame, params, x, y, z) in enumerate(raw)
@@ -159,15 +222,3 @@ def build_mission(
 
 def waypoints(items: list[MissionItemSpec]) -> list[MissionItemSpec]:
     return [it for it in items if it.command == NAV_WAYPOINT]
-
-
-def route_metres(items: list[MissionItemSpec]) -> float:
-    """Length of the waypoint polyline (haversine on a sphere; close enough for a summary)."""
-    pts = [it.latlon for it in waypoints(items)]
-    total = 0.0
-    for (lat1, lon1), (lat2, lon2) in zip(pts, pts[1:], strict=False):
-        p1, p2 = math.radians(lat1), math.radians(lat2)
-        dp, dl = p2 - p1, math.radians(lon2 - lon1)
-        h = math.sin(dp / 2) ** 2 + math.cos(p1) * math.cos(p2) * math.sin(dl / 2) ** 2
-        total += 2 * 6_371_008.8 * math.asin(math.sqrt(h))
-    return total

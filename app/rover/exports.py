@@ -8,7 +8,7 @@ import math
 from typing import Any
 from xml.sax.saxutils import escape
 
-from app.rover.builder import waypoints
+from app.rover.builder import BuiltMission, waypoints
 from app.rover.protocol import MissionItemSpec
 
 FORMATS = {
@@ -84,31 +84,34 @@ def mission_planner(items: list[MissionItemSpec]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def geojson(items: list[MissionItemSpec], irrigation: list[dict[str, Any]]) -> str:
-    """The route as a LineString and every cell that gets water as a Point with its litres."""
+def geojson(built: BuiltMission) -> str:
+    """The route as a LineString and every stop as a Point with its seconds and pump value.
+
+    Stops are made by the ground station between the parts of the mission, not by mission
+    items: a vehicle driving the exported mission alone drives through them.
+    """
+    items = built.items
     route = [[it.y / 1e7, it.x / 1e7] for it in waypoints(items)]
     features: list[dict[str, Any]] = [
         {
             "type": "Feature",
-            "properties": {"kind": "route", "waypoints": len(route)},
+            "properties": {
+                "kind": "route",
+                "waypoints": len(route),
+                **built.forecast(),
+            },
             "geometry": {"type": "LineString", "coordinates": route},
         },
     ]
-    for step in irrigation:
-        if step["litres"] > 0:
-            features.append(
-                {
-                    "type": "Feature",
-                    "properties": {
-                        "kind": "irrigation",
-                        "row": step["row"],
-                        "col": step["col"],
-                        "litres": step["litres"],
-                        "speed": step["speed"],
-                    },
-                    "geometry": {"type": "Point", "coordinates": [step["lon"], step["lat"]]},
-                }
-            )
+    for stop in built.stops:
+        it = waypoints(built.parts[stop.part])[-1]
+        features.append(
+            {
+                "type": "Feature",
+                "properties": {"kind": "refill" if stop.refill else "spray", **stop.as_dict()},
+                "geometry": {"type": "Point", "coordinates": [it.y / 1e7, it.x / 1e7]},
+            }
+        )
     return json.dumps({"type": "FeatureCollection", "features": features})
 
 
@@ -122,3 +125,17 @@ def kml(items: list[MissionItemSpec], name: str) -> str:
         f"<coordinates>{coords}</coordinates></LineString></Placemark>"
         "</Document></kml>\n"
     )
+
+
+def render(format: str, built: BuiltMission, name: str) -> str:
+    """The mission file of ``format`` (one of `FORMATS`)."""
+    items = built.items
+    if format == "plan":
+        first = next(it for it in items if it.frame != 2)
+        speed = next(it.param2 for it in items if it.command == 178)
+        return qgc_plan(items, first.latlon, speed)
+    if format == "waypoints":
+        return mission_planner(items)
+    if format == "geojson":
+        return geojson(built)
+    return kml(items, name)

@@ -1,87 +1,193 @@
-"""The MAVLink link to the rover, living in the app's event loop (MAVSDK asyncio API).
+"""The MAVLink link to the rover, in a thread and event loop of its own (MAVSDK asyncio).
 
-MAVSDK's asyncio wrappers run blocking calls in the loop's thread pool and hand callbacks
-over with ``call_soon_threadsafe``, so nothing here blocks the loop or a MAVSDK thread.
-Transfers to the vehicle are serialised by one lock. While a mission runs, a `Recording`
-collects the track, pump state and sensor readings; when the mission ends, is stopped, or
-the link is lost, it is handed to ``on_recording`` (which stores a cruise).
+Nothing the web server does can delay it: HTTP handlers hand their requests over with
+`RoverLink.call` and await the answer, and the link writes to the database only through
+the hooks it was given, in its own executor. It subscribes to what it uses, by name (a
+PX4 link carries about 380 messages a second), and asks PX4 to slow the streams it does
+not need.
+
+While a mission runs it records the track (position, pump flow read back from the
+vehicle's servo output, the drought sensor's readings from its own MAVLink component),
+holds the rover at the route's stops (HOLD mode, pump as the stop says, then back to
+MISSION: PX4's rover does not stand still on NAV_DELAY), and decides the end from the
+vehicle: complete (PX4's mission state), stopped (by us) or interrupted (the vehicle gone
+for longer than ``lost_timeout_s``; a vehicle that comes back sooner resumes the same
+recording). After the end it switches the pump off and disarms.
 """
 
 from __future__ import annotations
 
 import asyncio
+import concurrent.futures
 import contextlib
 import json
 import logging
 import math
+import threading
 import time
-from collections.abc import Awaitable, Callable
-from dataclasses import dataclass, field
-from typing import Any
+from collections.abc import Callable, Coroutine
+from dataclasses import dataclass, replace
+from typing import Any, TypeVar
 
 from app.errors import Conflict, RoverUnavailable
-from app.rover.protocol import MISSION_RESULTS, MissionItemSpec, first_difference
+from app.rover.protocol import MISSION_RESULTS, NAV_WAYPOINT, MissionItemSpec, first_difference
+from app.rover.state import (
+    MISSION_STATES,
+    ActiveMission,
+    Recording,
+    RoverState,
+    Sample,
+    real_position,
+)
+from planner.vehicle import Vehicle
 
 log = logging.getLogger("fieldant.rover")
+T = TypeVar("T")
+
+# PX4 parameters the route model reads (Vehicle field -> parameter).
+VEHICLE_PARAMS = {
+    "wheel_base": "RA_WHEEL_BASE",
+    "max_steer": "RA_MAX_STR_ANG",
+    "nav_acc_rad": "NAV_ACC_RAD",
+    "acc_rad_gain": "RA_ACC_RAD_GAIN",
+    "acc_rad_max": "RA_ACC_RAD_MAX",
+    "lookahead_gain": "PP_LOOKAHD_GAIN",
+    "lookahead_min": "PP_LOOKAHD_MIN",
+    "lookahead_max": "PP_LOOKAHD_MAX",
+    "yaw_p": "RO_YAW_P",
+}
+# Streams PX4 sends on its API link that FieldAnt does not read: (message id, Hz).
+SLOWER_STREAMS = ((30, 2), (31, 1), (32, 1), (83, 1), (85, 1), (105, 1), (331, 1), (132, 1))
 
 
-@dataclass
-class Recording:
-    """What the rover really did during one mission."""
+@dataclass(frozen=True)
+class PumpWiring:
+    """Which servo output carries the pump and the pulse widths of off and full flow."""
 
-    mission_id: int
-    started: float = field(default_factory=time.time)
-    track: list[tuple[float, float, float, bool]] = field(default_factory=list)
-    readings: list[tuple[float, float, float, float]] = field(default_factory=list)
-    reached: int = 0
-    total: int = 0
-    status: str = "running"
-    ended: float | None = None
+    servo: int = 3
+    pwm_off: int = 1000
+    pwm_full: int = 2000
+    actuator_index: int = 0
+    off_value: float = -1.0
+
+    def flow(self, pwm: int) -> float:
+        return min(max((pwm - self.pwm_off) / (self.pwm_full - self.pwm_off), 0.0), 1.0)
 
 
-@dataclass
+@dataclass(frozen=True)
+class LinkHooks:
+    """How the link stores what it records; called in the link's executor threads."""
+
+    save_samples: Callable[[int, list[Sample]], None]
+    finish: Callable[[int, str, str | None], None]
+
+
+@dataclass(frozen=True)
 class UploadReport:
     count: int
     seconds: float
-
-
-def _distance_m(a: tuple[float, float], b: tuple[float, float]) -> float:
-    p1, p2 = math.radians(a[0]), math.radians(b[0])
-    h = (
-        math.sin((p2 - p1) / 2) ** 2
-        + math.cos(p1) * math.cos(p2) * math.sin(math.radians(b[1] - a[1]) / 2) ** 2
-    )
-    return 2 * 6_371_008.8 * math.asin(math.sqrt(h))
 
 
 class RoverLink:
     def __init__(
         self,
         url: str,
+        hooks: LinkHooks,
         *,
         connect_timeout_s: float = 5.0,
-        on_recording: Callable[[Recording], Awaitable[None]] | None = None,
+        lost_timeout_s: float = 30.0,
+        confirm_timeout_s: float = 8.0,
+        pump: PumpWiring | None = None,
+        resume: ActiveMission | None = None,
     ) -> None:
         self.url = url
+        self.hooks = hooks
         self.connect_timeout_s = connect_timeout_s
-        self.on_recording = on_recording
-        self.state: dict[str, Any] = {"url": url, "connected": False, "error": None}
-        self.recording: Recording | None = None
-        self.loaded_mission: int | None = None
-        self.changed = asyncio.Event()
+        self.lost_timeout_s = lost_timeout_s
+        self.confirm_timeout_s = confirm_timeout_s
+        self.pump = pump or PumpWiring()
+        self._resume = resume
+        self._state = RoverState(url=url)
+        self._state_lock = threading.Lock()
         self.version = 0
-        self._lock = asyncio.Lock()
+        self.active: ActiveMission | None = None
+        self.recording: Recording | None = None
+        self.vehicle = Vehicle()
+        self._loop = asyncio.new_event_loop()
+        self._thread = threading.Thread(target=self._run, name="fieldant-rover", daemon=True)
+        self._ready = threading.Event()
         self._tasks: list[asyncio.Task[None]] = []
+        self._mavsdk: Any = None
         self._system: Any = None
-        self._found = asyncio.Event()
+        self._found: asyncio.Event | None = None
+        self._lock: asyncio.Lock | None = None
+        self._texts: list[tuple[float, str]] = []
         self._last_requested: int | None = None
         self._last_ack: int | None = None
-        self._mavsdk: Any = None
+        self._current: dict[str, int] = {}
+        self._lost_at: float | None = None
+        self._hold_task: asyncio.Task[None] | None = None
+        self._finishing = False
 
-    # -- lifecycle ------------------------------------------------------------------
-    async def start(self) -> None:
+    # -- thread and loop ------------------------------------------------------------
+    def start(self) -> None:
+        self._thread.start()
+        self._ready.wait(10)
+
+    def stop(self) -> None:
+        """Stop the link; a running mission keeps running on the vehicle (see reconcile)."""
+        if not self._thread.is_alive():
+            return
+        fut = asyncio.run_coroutine_threadsafe(self._shutdown(), self._loop)
+        with contextlib.suppress(Exception):
+            fut.result(timeout=15)
+        self._loop.call_soon_threadsafe(self._loop.stop)
+        self._thread.join(timeout=15)
+
+    def _run(self) -> None:
+        asyncio.set_event_loop(self._loop)
+        self._loop.set_default_executor(
+            concurrent.futures.ThreadPoolExecutor(8, thread_name_prefix="fieldant-rover-io")
+        )
+        self._loop.run_until_complete(self._boot())
+        self._ready.set()
+        self._loop.run_forever()
+        self._loop.close()
+
+    async def call(self, coro: Coroutine[Any, Any, T]) -> T:
+        """Run ``coro`` in the link's loop and await its result from any other loop."""
+        return await asyncio.wrap_future(asyncio.run_coroutine_threadsafe(coro, self._loop))
+
+    # -- state ----------------------------------------------------------------------
+    def snapshot(self) -> dict[str, Any]:
+        with self._state_lock:
+            return self._state.as_dict()
+
+    def _set(self, **values: Any) -> None:
+        with self._state_lock:
+            changed = any(getattr(self._state, k) != v for k, v in values.items())
+            if changed:
+                for k, v in values.items():
+                    setattr(self._state, k, v)
+                self.version += 1
+
+    def _get(self, name: str) -> Any:
+        with self._state_lock:
+            return getattr(self._state, name)
+
+    async def changed(self, seen: int, timeout: float) -> int:
+        """Wait (from any loop) until the state's version differs from ``seen``."""
+        deadline = time.monotonic() + timeout
+        while self.version == seen and time.monotonic() < deadline:
+            await asyncio.sleep(0.1)
+        return self.version
+
+    # -- lifecycle (in the link's loop) ---------------------------------------------
+    async def _boot(self) -> None:
         from mavsdk.asyncio import ComponentType, Configuration, Mavsdk
 
+        self._found = asyncio.Event()
+        self._lock = asyncio.Lock()
         self._mavsdk = Mavsdk(
             Configuration.create_with_component_type(ComponentType.GROUND_STATION)
         )
@@ -91,36 +197,26 @@ class RoverLink:
             self._set(error=f"cannot open {self.url}: {exc}")
             log.error("rover link: cannot open %s: %s", self.url, exc)
             return
-        self._tasks.append(asyncio.create_task(self._discover()))
+        self._spawn(self._discover())
+        self._spawn(self._watchdog())
 
-    async def stop(self) -> None:
+    async def _shutdown(self) -> None:
+        if self._hold_task is not None:
+            self._hold_task.cancel()
+        await self._flush()
         for task in self._tasks:
             task.cancel()
         for task in self._tasks:
             with contextlib.suppress(asyncio.CancelledError, Exception):
                 await task
         self._tasks.clear()
-        if self.recording is not None and self.recording.status == "running":
-            await self._finish("interrupted")
         if self._mavsdk is not None:
             self._mavsdk.destroy()
             self._mavsdk = None
 
-    def _set(self, **values: Any) -> None:
-        self.state.update(values)
-        self.version += 1
-        self.changed.set()
-        self.changed = asyncio.Event()
+    def _spawn(self, coro: Coroutine[Any, Any, None]) -> None:
+        self._tasks.append(self._loop.create_task(coro))
 
-    def snapshot(self) -> dict[str, Any]:
-        rec = self.recording
-        return {
-            **self.state,
-            "mission_id": rec.mission_id if rec else self.loaded_mission,
-            "recording": rec is not None and rec.status == "running",
-        }
-
-    # -- discovery and telemetry ----------------------------------------------------
     async def _discover(self) -> None:
         while self._system is None:
             system = await self._mavsdk.first_autopilot(timeout_s=1.0)
@@ -131,6 +227,7 @@ class RoverLink:
         from mavsdk.asyncio.plugins.action import ActionAsync
         from mavsdk.asyncio.plugins.mavlink_direct import MavlinkDirectAsync
         from mavsdk.asyncio.plugins.mission_raw import MissionRawAsync
+        from mavsdk.asyncio.plugins.param import ParamAsync
         from mavsdk.asyncio.plugins.telemetry import TelemetryAsync
 
         self._system = system
@@ -138,7 +235,10 @@ class RoverLink:
         self.action = ActionAsync(system)
         self.telemetry = TelemetryAsync(system)
         self.direct = MavlinkDirectAsync(system)
+        self.params = ParamAsync(system)
+        assert self._found is not None
         self._found.set()
+        self._set(connected=True)
         for watcher in (
             self._watch_connection,
             self._watch_position,
@@ -147,35 +247,61 @@ class RoverLink:
             self._watch_mode,
             self._watch_battery,
             self._watch_home,
-            self._watch_progress,
-            self._watch_direct,
+            self._watch_text,
+            self._tune_streams,
+            self._read_vehicle,
+            self._flusher,
         ):
-            self._tasks.append(asyncio.create_task(watcher()))
+            self._spawn(watcher())
+        for name in (
+            "MISSION_ACK",
+            "MISSION_REQUEST_INT",
+            "MISSION_CURRENT",
+            "SERVO_OUTPUT_RAW",
+            "NAMED_VALUE_FLOAT",
+        ):
+            self._spawn(self._watch_message(name))
+        if self._resume is not None:
+            self._spawn(self._reconcile(self._resume))
+            self._resume = None
 
+    # -- telemetry ------------------------------------------------------------------
     async def _watch_connection(self) -> None:
-        self._set(connected=True)
         async for connected in self._system.is_connected_state():
             if connected:
-                self._set(connected=True)
+                self._lost_at = None
+                self._set(connected=True, lost_for_s=None)
             else:  # what we knew of the vehicle is stale now
+                self._lost_at = self._lost_at or time.monotonic()
                 self._set(connected=False, lat=None, lon=None, home=None, heading=None)
-            if not connected and self.recording is not None and self.recording.status == "running":
-                await self._finish("interrupted")
+
+    async def _watchdog(self) -> None:
+        """Close a recording as interrupted once the vehicle has been gone too long."""
+        while True:
+            await asyncio.sleep(0.5)
+            if self._lost_at is None:
+                continue
+            gone = time.monotonic() - self._lost_at
+            self._set(lost_for_s=round(gone, 1))
+            if gone > self.lost_timeout_s and self.recording is not None:
+                await self._finish("interrupted", f"no message from the rover for {gone:.0f} s")
 
     async def _watch_position(self) -> None:
+        with contextlib.suppress(Exception):
+            await self.telemetry.set_rate_position(10.0)
         async for pos in self.telemetry.subscribe_position():
-            if math.isnan(pos.latitude_deg):
+            lat, lon = pos.latitude_deg, pos.longitude_deg
+            if not real_position(lat, lon):
                 continue
-            self._set(lat=pos.latitude_deg, lon=pos.longitude_deg)
+            self._set(lat=lat, lon=lon)
             rec = self.recording
-            if rec is not None and rec.status == "running":
-                rec.track.append(
-                    (time.time(), pos.latitude_deg, pos.longitude_deg, bool(self.state.get("pump")))
-                )
+            if rec is not None:
+                rec.pending.append(Sample(time.time(), lat, lon, self._get("pump") or 0.0))
 
     async def _watch_heading(self) -> None:
         async for heading in self.telemetry.subscribe_heading():
-            self._set(heading=heading.heading_deg)
+            if math.isfinite(heading.heading_deg):
+                self._set(heading=round(heading.heading_deg, 1))
 
     async def _watch_armed(self) -> None:
         async for armed in self.telemetry.subscribe_armed():
@@ -183,194 +309,441 @@ class RoverLink:
 
     async def _watch_mode(self) -> None:
         async for mode in self.telemetry.subscribe_flight_mode():
-            before = self.state.get("mode")
             self._set(mode=mode.name)
-            rec = self.recording
-            if (
-                rec is not None
-                and rec.status == "running"
-                and before == "MISSION"
-                and mode.name != "MISSION"
-            ):
-                done = rec.total > 0 and rec.reached >= rec.total
-                await self._finish("complete" if done else "stopped")
 
     async def _watch_battery(self) -> None:
         async for battery in self.telemetry.subscribe_battery():
-            self._set(
-                battery=None if math.isnan(battery.remaining_percent) else battery.remaining_percent
-            )
+            pct = battery.remaining_percent
+            self._set(battery=None if math.isnan(pct) else round(pct, 1))
 
     async def _watch_home(self) -> None:
         async for home in self.telemetry.subscribe_home():
-            if not math.isnan(home.latitude_deg):
+            if real_position(home.latitude_deg, home.longitude_deg):
                 self._set(home=[home.latitude_deg, home.longitude_deg])
 
-    async def _watch_progress(self) -> None:
-        async for progress in self.mission.subscribe_mission_progress():
-            self._set(mission_current=progress.current, mission_total=progress.total)
-            rec = self.recording
-            if rec is not None:
-                rec.reached, rec.total = max(rec.reached, progress.current), progress.total
+    async def _watch_text(self) -> None:
+        async for text in self.telemetry.subscribe_status_text():
+            words = text.text.strip()
+            self._texts = [*self._texts[-30:], (time.monotonic(), words)]
+            self._set(status_text=words)
+            log.info("rover says: %s", words)
 
-    async def _watch_direct(self) -> None:
-        async for msg in self.direct.subscribe_message(""):
-            name = msg.message_name
+    async def _watch_message(self, name: str) -> None:
+        async for msg in self.direct.subscribe_message(name):
+            f = json.loads(msg.fields_json)
             if name == "MISSION_REQUEST_INT":
-                self._last_requested = int(json.loads(msg.fields_json)["seq"])
+                self._last_requested = int(f["seq"])
             elif name == "MISSION_ACK":
-                self._last_ack = int(json.loads(msg.fields_json)["type"])
-            elif name == "NAMED_VALUE_FLOAT":
-                f = json.loads(msg.fields_json)
-                key = str(f.get("name", "")).strip("\x00")
-                if key == "pump":
-                    self.state["pump"] = f["value"] > 0.5
-                elif key == "drought":
-                    self.state["drought"] = f["value"]
-                    rec = self.recording
-                    if (
-                        rec is not None
-                        and rec.status == "running"
-                        and self.state.get("lat") is not None
-                    ):
-                        rec.readings.append(
-                            (time.time(), self.state["lat"], self.state["lon"], f["value"])
-                        )
+                self._last_ack = int(f["type"])
+            elif name == "MISSION_CURRENT":
+                self._on_current(f)
+            elif name == "SERVO_OUTPUT_RAW":
+                pwm = f.get(f"servo{self.pump.servo}_raw")
+                if pwm is not None:
+                    self._set(pump=round(self.pump.flow(int(pwm)), 3))
+            elif name == "NAMED_VALUE_FLOAT" and msg.component_id != 1:
+                # The sensor is its own component; PX4 echoes what it forwards as itself.
+                if str(f.get("name", "")).strip("\x00") == "drought":
+                    self._on_reading(float(f["value"]))
+
+    def _on_current(self, f: dict[str, Any]) -> None:
+        state = MISSION_STATES.get(int(f.get("mission_state", 0)), "unknown")
+        self._current = {
+            "seq": int(f["seq"]),
+            "total": int(f.get("total", 0)),
+            "state": int(f.get("mission_state", 0)),
+        }
+        self._set(
+            mission_current=int(f["seq"]), mission_total=int(f.get("total", 0)), mission_state=state
+        )
+        rec, active = self.recording, self.active
+        if state == "complete" and rec is not None and active is not None and not rec.advancing:
+            if self._current["total"] == len(active.parts[rec.part]) and not self._finishing:
+                rec.advancing = True
+                self._hold_task = self._loop.create_task(self._advance(rec, active))
+
+    def _on_reading(self, value: float) -> None:
+        if not math.isfinite(value):
+            return
+        self._set(drought=round(value, 4))
+        rec, lat, lon = self.recording, self._get("lat"), self._get("lon")
+        if rec is not None and lat is not None:
+            rec.pending.append(Sample(time.time(), lat, lon, self._get("pump") or 0.0, value))
+
+    async def _tune_streams(self) -> None:
+        """Ask the autopilot to slow streams nobody here reads (best effort)."""
+        for message_id, hz in SLOWER_STREAMS:
+            with contextlib.suppress(Exception):
+                await self._command(511, float(message_id), 1e6 / hz)
+
+    async def _read_vehicle(self) -> None:
+        """The route model's parameters from the vehicle (PX4 names); defaults otherwise."""
+        values: dict[str, float] = {}
+        for name, param in VEHICLE_PARAMS.items():
+            try:
+                values[name] = float(await asyncio.wait_for(self.params.get_param_float(param), 3))
+            except Exception:
+                continue
+        try:
+            self.vehicle = replace(Vehicle(), **values)
+        except Exception as exc:
+            log.warning("vehicle parameters %s not usable (%s): using defaults", values, exc)
+        log.info("vehicle parameters read: %s", values or "none (defaults)")
+
+    async def _flusher(self) -> None:
+        while True:
+            await asyncio.sleep(1.0)
+            await self._flush()
+
+    async def _flush(self) -> None:
+        rec = self.recording
+        if rec is None or not rec.pending:
+            return
+        rows, rec.pending = rec.pending, []
+        try:
+            await self._loop.run_in_executor(None, self.hooks.save_samples, rec.mission_id, rows)
+        except Exception:
+            log.exception(
+                "could not store %d track samples of mission %s", len(rows), rec.mission_id
+            )
+            rec.pending = rows + rec.pending
 
     # -- commands -------------------------------------------------------------------
-    async def _vehicle(self) -> Any:
+    async def _command(self, command: int, *params: float) -> int:
+        """COMMAND_LONG to the autopilot; returns its MAV_RESULT (NaN params as null)."""
+        from mavsdk.plugins.mavlink_direct import MavlinkMessage
+
+        sysid = await self._system.get_system_id()
+        values = list(params) + [0.0] * (7 - len(params))
+        fields = {
+            "target_system": sysid,
+            "target_component": 1,
+            "command": command,
+            "confirmation": 0,
+            **{f"param{k + 1}": None if math.isnan(v) else v for k, v in enumerate(values)},
+        }
+        ack = await self.direct.send_command(
+            MavlinkMessage(
+                message_name="COMMAND_LONG",
+                system_id=0,
+                component_id=0,
+                target_system_id=sysid,
+                target_component_id=1,
+                fields_json=json.dumps(fields),
+            )
+        )
+        return int(json.loads(ack.fields_json or "{}").get("result", -1))
+
+    async def _set_pump(self, value: float) -> None:
+        nan = math.nan
+        result = await self._command(
+            187, value, nan, nan, nan, nan, nan, float(self.pump.actuator_index)
+        )
+        if result != 0:
+            log.warning("pump command %.2f answered %s", value, result)
+
+    async def _vehicle(self) -> None:
+        assert self._found is not None
         try:
             await asyncio.wait_for(self._found.wait(), self.connect_timeout_s)
         except TimeoutError:
-            error = self.state.get("error")
+            error = self._get("error")
             raise RoverUnavailable(
                 error or f"no rover answered on {self.url} within {self.connect_timeout_s:g} s"
             ) from None
-        if not self.state.get("connected"):
+        if not self._get("connected"):
             raise RoverUnavailable(f"the rover on {self.url} stopped answering (link lost)")
-        return self._system
 
     async def _home(self) -> tuple[float, float]:
         deadline = time.monotonic() + self.connect_timeout_s
-        while self.state.get("home") is None:
+        while self._get("home") is None or self._get("lat") is None:
             if time.monotonic() > deadline:
                 raise RoverUnavailable(
                     f"the rover on {self.url} reports no home position (no GPS fix yet)"
                 )
             await asyncio.sleep(0.05)
-        home = self.state["home"]
+        home = self._get("home")
         return float(home[0]), float(home[1])
 
-    async def upload(
-        self, items: list[MissionItemSpec], max_first_waypoint_m: float
-    ) -> UploadReport:
-        """Upload, download back and compare item by item; raise on any difference.
+    def _texts_since(self, began: float) -> str:
+        return "; ".join(dict.fromkeys(text for t, text in self._texts if t >= began))
 
-        The caller records the mission and then sets `loaded_mission` to its id.
+    async def upload(self, items: list[MissionItemSpec]) -> UploadReport:
+        """Upload, read back and compare item by item, and wait for the vehicle to accept it.
+
+        PX4 acknowledges some missions that its feasibility check then rejects: that shows
+        only in MISSION_CURRENT (no mission) and STATUSTEXT, so both are awaited.
         """
-        from mavsdk.plugins.mission_raw import MissionItem, MissionRawError
-
+        assert self._lock is not None
         async with self._lock:
             await self._vehicle()
             await self._home()
-            if self.recording is not None and self.recording.status == "running":
-                raise Conflict(f"mission {self.recording.mission_id} is running: stop it first")
-            if self.state.get("lat") is not None and items:
-                gap = _distance_m((self.state["lat"], self.state["lon"]), items[0].latlon)
-                if gap > max_first_waypoint_m:
-                    raise Conflict(
-                        f"the first waypoint is {gap:.1f} m from the rover (limit "
-                        f"{max_first_waypoint_m:g} m): drive it to the start first"
-                    )
-            raw = [MissionItem(**it.as_dict()) for it in items]
-            self.loaded_mission = None  # whatever the vehicle held is being replaced
-            self._last_requested = self._last_ack = None
-            began = time.perf_counter()
-            try:
-                await self.mission.upload_mission(raw)
-            except MissionRawError as exc:
-                # The ACK reaches our MAVLink subscription on its own path: give it a moment.
-                for _ in range(20):
-                    if self._last_ack is not None:
-                        break
-                    await asyncio.sleep(0.01)
-                seq = self._last_requested
-                item = items[seq] if seq is not None and seq < len(items) else None
-                where = f" at item {seq} ({item.name})" if item is not None else ""
-                # MAVSDK folds MAVLink's results together; the vehicle's own ACK says more.
-                why = describe_result(self._last_ack) if self._last_ack else exc.result.name
-                raise Conflict(f"the vehicle refused the mission{where}: {why}") from None
-            seconds = time.perf_counter() - began
-            try:
-                back = await self.mission.download_mission()
-            except MissionRawError as exc:
-                raise Conflict(f"read-back failed: {exc.result.name}") from None
-            got = [
-                MissionItemSpec(**{k: getattr(b, k) for k in MissionItemSpec.__dataclass_fields__})
-                for b in back
-            ]
-            difference = first_difference(items, got)
-            if difference is not None:
-                raise Conflict(f"read-back mismatch: {difference}")
-            self._set()
-            return UploadReport(len(items), seconds)
+            if self.recording is not None or (
+                self._get("armed") and self._get("mode") == "MISSION"
+            ):
+                running = self.active.id if self.active else "a mission"
+                raise Conflict(f"the rover is driving mission {running}: stop it first")
+            self.active = None  # whatever the vehicle held is being replaced
+            self._set(mission_id=None)
+            return await self._transfer(items)
+
+    async def _transfer(self, items: list[MissionItemSpec]) -> UploadReport:
+        """Upload ``items``, read them back and check the vehicle will run them."""
+        from mavsdk.plugins.mission_raw import MissionItem, MissionRawError
+
+        raw = [MissionItem(**it.as_dict()) for it in items]
+        self._last_requested = self._last_ack = None
+        began = time.monotonic()
+        try:
+            await self.mission.upload_mission(raw)
+        except MissionRawError as exc:
+            if exc.result.name == "TIMEOUT":
+                raise RoverUnavailable(
+                    f"the upload to {self.url} timed out: the rover did not answer in time"
+                ) from None
+            for _ in range(20):  # the ACK reaches our subscription on its own path
+                if self._last_ack is not None:
+                    break
+                await asyncio.sleep(0.01)
+            seq = self._last_requested
+            item = items[seq] if seq is not None and seq < len(items) else None
+            where = f" at item {seq} ({item.name})" if item is not None else ""
+            why = MISSION_RESULTS.get(self._last_ack or -1, exc.result.name)
+            raise Conflict(f"the vehicle refused the mission{where}: {why}") from None
+        seconds = time.monotonic() - began
+        try:
+            back = await self.mission.download_mission()
+        except MissionRawError as exc:
+            raise Conflict(f"read-back failed: {exc.result.name}") from None
+        got = [
+            MissionItemSpec(**{k: getattr(b, k) for k in MissionItemSpec.__dataclass_fields__})
+            for b in back
+        ]
+        difference = first_difference(items, got)
+        if difference is not None:
+            raise Conflict(f"read-back mismatch: {difference}")
+        await self._await_accepted(len(items), began)
+        return UploadReport(len(items), seconds)
+
+    async def _await_accepted(self, count: int, began: float) -> None:
+        deadline = time.monotonic() + 3.0
+        while time.monotonic() < deadline:
+            cur = self._current
+            if cur.get("total") == count and cur.get("state", 0) != 0:
+                if cur["state"] == 1:
+                    words = self._texts_since(began) or "no reason given"
+                    raise Conflict(f"the vehicle stored the mission but will not run it: {words}")
+                return
+            await asyncio.sleep(0.05)
+
+    def load(self, mission: ActiveMission) -> None:
+        """The uploaded mission FieldAnt recorded; from the app, after `upload`."""
+        self._loop.call_soon_threadsafe(self._load, mission)
+
+    def _load(self, mission: ActiveMission) -> None:
+        self.active = mission
+        self._set(mission_id=mission.id)
 
     async def start_mission(self, mission_id: int) -> None:
+        """Arm, switch to mission mode and confirm the vehicle is really driving it."""
         from mavsdk.plugins.action import ActionError
         from mavsdk.plugins.mission_raw import MissionRawError
 
+        assert self._lock is not None
         async with self._lock:
             await self._vehicle()
-            if self.loaded_mission != mission_id:
+            if self.active is None or self.active.id != mission_id:
+                held = self.active.id if self.active else "none"
                 raise Conflict(
-                    f"mission {mission_id} is not the one on the rover "
-                    f"({self.loaded_mission or 'none'}): upload it again"
+                    f"mission {mission_id} is not the one on the rover ({held}): upload it again"
                 )
+            began = time.monotonic()
+            # Record from the first moment: the start waypoint is reached at once.
+            self.recording = Recording(mission_id)
+            self._finishing = False
+            self._set(part=1, parts=len(self.active.parts))
             try:
-                if not self.state.get("armed"):
+                if not self._get("armed"):
                     await self.action.arm()
-                self.recording = Recording(mission_id)
                 await self.mission.start_mission()
+                deadline = time.monotonic() + self.confirm_timeout_s
+                while time.monotonic() < deadline:
+                    if self._get("mode") == "MISSION" and self._current.get("state") in (3, 4):
+                        break
+                    await asyncio.sleep(0.05)
+                else:
+                    words = self._texts_since(began) or f"it stayed in {self._get('mode')}"
+                    raise Conflict(f"the rover did not start the mission: {words}")
             except (ActionError, MissionRawError) as exc:
                 self.recording = None
-                raise Conflict(f"the rover refused to start: {exc.result.name}") from None
-            self._set()
+                words = self._texts_since(began)
+                raise Conflict(
+                    f"the rover refused to start: {exc.result.name}"
+                    + (f" ({words})" if words else "")
+                ) from None
+            except Conflict:
+                self.recording = None
+                raise
+            self._set(recording=True)
 
     async def stop_mission(self, mission_id: int) -> str:
-        """Hold where the vehicle supports it, else clear the mission. Returns which."""
+        """Hold the rover, switch the pump off, close the recording as stopped, disarm."""
         from mavsdk.plugins.mission_raw import MissionRawError
 
+        assert self._lock is not None
         async with self._lock:
             await self._vehicle()
-            if self.loaded_mission != mission_id:
-                raise Conflict(f"mission {mission_id} is not the one on the rover")
-            try:
-                await self.mission.pause_mission()
-                how = "hold"
-            except MissionRawError:
+            if self._hold_task is not None:
+                self._hold_task.cancel()
+            how = "hold"
+            if not await self._hold_vehicle():
                 try:
                     await self.mission.clear_mission()
                 except MissionRawError as exc:
                     raise Conflict(f"the rover refused to stop: {exc.result.name}") from None
-                self.loaded_mission = None
                 how = "clear"
-            if self.recording is not None and self.recording.status == "running":
-                await self._finish("stopped")
-            self._set()
+            with contextlib.suppress(Exception):
+                await self._set_pump(self.pump.off_value)
+            if self.recording is not None and self.recording.mission_id == mission_id:
+                await self._finish("stopped", None, disarm=False)
+            with contextlib.suppress(Exception):
+                await self.action.disarm()
             return how
 
-    async def _finish(self, status: str) -> None:
+    # -- stops and the end ----------------------------------------------------------
+    async def _hold_vehicle(self) -> bool:
+        """HOLD mode; True once the vehicle reports it (an answer can be lost or denied
+        while the vehicle holds anyway)."""
+        from mavsdk.plugins.mission_raw import MissionRawError
+
+        with contextlib.suppress(MissionRawError):
+            await self.mission.pause_mission()
+        deadline = time.monotonic() + 1.5
+        while self._get("mode") != "HOLD":
+            if time.monotonic() > deadline:
+                return False
+            await asyncio.sleep(0.05)
+        return True
+
+    async def _advance(self, rec: Recording, active: ActiveMission) -> None:
+        """A part has ended: wait out its stop, then upload and start the next part."""
+        from mavsdk.plugins.mission_raw import MissionRawError
+
+        stop = active.stop_after(rec.part)
+        try:
+            if stop is not None:
+                kind = "refill" if stop.refill else "spray"
+                end = time.monotonic() + stop.seconds
+                while (left := end - time.monotonic()) > 0:
+                    self._set(holding=kind, hold_left_s=round(left, 1))
+                    await asyncio.sleep(min(left, 0.5))
+                self._set(holding=None, hold_left_s=None)
+            if rec.part == len(active.parts) - 1:
+                await self._finish("complete", None)
+                return
+            part = self._from_here(active.parts[rec.part + 1])
+            for attempt in range(4):
+                try:
+                    await self._transfer(part)
+                    await self.mission.start_mission()
+                    break
+                except (Conflict, RoverUnavailable, MissionRawError) as exc:
+                    log.warning("part %d of mission %s: %s", rec.part + 2, rec.mission_id, exc)
+                    if attempt == 3:
+                        await self._finish("interrupted", f"part {rec.part + 2} failed: {exc}")
+                        return
+                    await asyncio.sleep(1.0)
+            rec.part += 1
+            self._set(part=rec.part + 1)
+        finally:
+            rec.advancing = False
+
+    def _from_here(self, part: list[MissionItemSpec]) -> list[MissionItemSpec]:
+        """The part with its first waypoint moved to where the rover stands.
+
+        A rover that braked a little past the stop would otherwise turn round to reach
+        the planned point first: a PX4 rover circles back to a waypoint it overshot.
+        """
+        lat, lon = self._get("lat"), self._get("lon")
+        if lat is None or lon is None:
+            return part
+        k = next(i for i, it in enumerate(part) if it.command == NAV_WAYPOINT)
+        here = replace(part[k], x=round(lat * 1e7), y=round(lon * 1e7))
+        return [*part[:k], here, *part[k + 1 :]]
+
+    async def _finish(self, status: str, reason: str | None, *, disarm: bool = True) -> None:
         rec = self.recording
-        if rec is None or rec.status != "running":
+        if rec is None or self._finishing:
             return
-        rec.status, rec.ended = status, time.time()
-        self._set()
-        if self.on_recording is not None:
+        self._finishing = True
+        try:
+            await self._flush()
+            self.recording = None
+            self._set(recording=False, holding=None, hold_left_s=None, part=None, parts=None)
+            if status != "interrupted":
+                with contextlib.suppress(Exception):
+                    await self._set_pump(self.pump.off_value)
+                if disarm:
+                    with contextlib.suppress(Exception):
+                        await self.action.disarm()
             try:
-                await self.on_recording(rec)
+                await self._loop.run_in_executor(
+                    None, self.hooks.finish, rec.mission_id, status, reason
+                )
             except Exception:
                 log.exception("could not store the cruise of mission %s", rec.mission_id)
+            self.active = None
+            self._set(mission_id=None)
+        finally:
+            self._finishing = False
+
+    async def _reconcile(self, mission: ActiveMission) -> None:
+        """After a restart: take up the mission the database says is on the vehicle."""
+        from mavsdk.plugins.mission_raw import MissionRawError
+
+        deadline = time.monotonic() + self.lost_timeout_s
+        while not self._current and time.monotonic() < deadline:
+            await asyncio.sleep(0.2)
+        part = None
+        try:
+            back = await self.mission.download_mission()
+            got = [
+                MissionItemSpec(**{k: getattr(b, k) for k in MissionItemSpec.__dataclass_fields__})
+                for b in back
+            ]
+            part = next(
+                (k for k, items in enumerate(mission.parts) if _same_part(items, got)), None
+            )
+        except MissionRawError:
+            pass
+        state = self._current.get("state", 0)
+        if part is None:
+            log.warning("mission %s is no longer on the rover", mission.id)
+            if mission.running:
+                self.recording = Recording(mission.id)
+                await self._finish("interrupted", "the rover holds another mission after a restart")
+            return
+        self.active = mission
+        self._set(mission_id=mission.id)
+        if not mission.running:
+            return
+        rec = self.recording = Recording(mission.id, part=part)
+        self._set(recording=True, part=part + 1, parts=len(mission.parts))
+        if state == 5:  # the part ended while no one was watching: carry on from its stop
+            rec.advancing = True
+            self._hold_task = self._loop.create_task(self._advance(rec, mission))
+        elif state in (3, 4) and self._get("armed"):
+            log.info("resumed recording mission %s (part %d) after a restart", mission.id, part + 1)
+        else:
+            await self._finish("interrupted", "the rover was not driving it after a restart")
 
 
-def describe_result(code: int) -> str:
-    return MISSION_RESULTS.get(code, str(code))
+def _same_part(planned: list[MissionItemSpec], got: list[MissionItemSpec]) -> bool:
+    """Whether the vehicle holds this part (its first waypoint may have been moved to
+    where the rover stood, see `RoverLink._from_here`)."""
+    if len(planned) != len(got):
+        return False
+    k = next((i for i, it in enumerate(planned) if it.command == NAV_WAYPOINT), None)
+    if k is not None:
+        got = [*got[:k], replace(got[k], x=planned[k].x, y=planned[k].y), *got[k + 1 :]]
+    return first_difference(planned, got) is None

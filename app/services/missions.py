@@ -1,47 +1,121 @@
-"""Missions: build a plan round's mission, record uploads, and store driven cruises."""
+"""Missions: build a round's mission, record uploads, keep the track, store driven cruises."""
 
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
+from dataclasses import replace
 from datetime import UTC, datetime
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
+from sqlalchemy import insert, select
 from sqlalchemy.orm import Session
 
 from app.config import Settings
 from app.db import get_or_404, utcnow
-from app.errors import InvalidInput
-from app.models import Cruise, Mission, Plan, Reading
-from app.rover.builder import MissionError, MissionSettings, build_mission, waypoints
-from app.rover.link import Recording
-from app.rover.protocol import MissionItemSpec, checksum
+from app.errors import Conflict, InvalidInput
+from app.models import Cruise, Mission, MissionSample, Plan, Reading
+from app.models.mission import ENDED, RUNNING, UPLOADED
+from app.rover.builder import BuiltMission, MissionError, MissionSettings, Stop, build_mission
+from app.rover.protocol import NAV_WAYPOINT, MissionItemSpec, checksum, distance_m
+from app.rover.state import ActiveMission, Sample
 from app.services import fields, plans
 from planner import irrigated_mask
+from planner.clearance import clearance_at
+from planner.vehicle import Vehicle
 
 ROVER_SENSOR = "rover"
+# Gaps longer than this in the track (a lost link) deliver no water in the sums.
+MAX_SAMPLE_GAP_S = 1.0
 
 
 def mission_settings(settings: Settings) -> MissionSettings:
     return MissionSettings(
-        acceptance_radius_m=settings.acceptance_radius_m,
         pump_actuator_index=settings.pump_actuator_index,
         pump_on=settings.pump_on_value,
         pump_off=settings.pump_off_value,
-        refill_seconds=settings.refill_seconds,
         capacity=settings.mission_capacity,
+        acceptance_radius_m=settings.acceptance_radius_m,
     )
 
 
 def build_for_round(
-    *, session: Session, settings: Settings, plan_id: int, number: int
-) -> tuple[Plan, dict[str, Any], list[MissionItemSpec]]:
+    *,
+    session: Session,
+    settings: Settings,
+    plan_id: int,
+    number: int,
+    vehicle: Vehicle | None = None,
+    heading_deg: float | None = None,
+    run: Callable[..., Any] | None = None,
+) -> tuple[Plan, BuiltMission]:
+    """The mission of round ``number``, routed for a rover facing ``heading_deg``.
+
+    ``run(fn, *args)`` runs the routing (CPU work) elsewhere, e.g. in `app.work.CpuPool`.
+    """
     plan = plans.get(session=session, plan_id=plan_id)
     result = plans.round_result(plan=plan, number=number)
+    field = fields.get(session=session, field_id=plan.field_id)
+    speed = float(plan.params.get("speed", settings.rover_speed_m_s))
+    pump = float(plan.params.get("pump_l_per_s", settings.pump_l_per_s))
+    base = vehicle or Vehicle()
+    args = (
+        field.terrain,
+        field.cell_size,
+        (field.lat, field.lon, field.cell_size, field.rotation),
+        result,
+        mission_settings(settings),
+        replace(base, speed=speed),
+        pump,
+        heading_deg,
+    )
     try:
-        items = build_mission(result["irrigation"], mission_settings(settings))
+        built = (run or _call)(_build, *args)
     except MissionError as exc:
         raise InvalidInput(f"plan {plan_id} round {number}: {exc}") from None
-    return plan, result, items
+    return plan, built
+
+
+def _call(fn: Callable[..., Any], *args: Any) -> Any:
+    return fn(*args)
+
+
+def _build(
+    terrain: str,
+    cell_size: float,
+    georef: tuple[float, float, float, float],
+    result: dict[str, Any],
+    settings: MissionSettings,
+    vehicle: Vehicle,
+    pump: float,
+    heading_deg: float | None,
+) -> BuiltMission:
+    """`build_mission` from plain data (it runs in a worker process)."""
+    from planner import GeoReference, parse_text
+
+    return build_mission(
+        parse_text(terrain, cell_size=cell_size),
+        GeoReference(*georef),
+        result,
+        settings,
+        vehicle=vehicle,
+        pump_l_per_s=pump,
+        heading_deg=heading_deg,
+    )
+
+
+def check_start(built: BuiltMission, rover: dict[str, Any], limit_m: float) -> None:
+    """The route must begin where the rover stands."""
+    if rover.get("lat") is None:
+        return
+    first = next(it for it in built.items if it.command == NAV_WAYPOINT)
+    gap = distance_m((rover["lat"], rover["lon"]), first.latlon)
+    if gap > limit_m:
+        raise Conflict(
+            f"the first waypoint is {gap:.1f} m from the rover (limit {limit_m:g} m): "
+            "drive it to the start first"
+        )
 
 
 def record_upload(
@@ -49,21 +123,25 @@ def record_upload(
     session: Session,
     plan: Plan,
     number: int,
-    items: list[MissionItemSpec],
+    built: BuiltMission,
     url: str,
     seconds: float,
 ) -> Mission:
+    items = built.items
     mission = Mission(
         field_id=plan.field_id,
         plan_id=plan.id,
         round=number,
-        state="uploaded",
+        state=UPLOADED,
         items=[it.as_dict() for it in items],
         count=len(items),
-        waypoints=len(waypoints(items)),
+        waypoints=built.waypoints,
         checksum=checksum(items),
         rover_url=url,
         upload_seconds=seconds,
+        parts=[[it.as_dict() for it in part] for part in built.parts],
+        stops=[s.as_dict() for s in built.stops],
+        forecast=built.forecast(),
     )
     session.add(mission)
     session.flush()
@@ -74,100 +152,220 @@ def get(*, session: Session, mission_id: int) -> Mission:
     return get_or_404(session, Mission, mission_id, "mission")
 
 
-def _decimated(
-    track: list[tuple[float, float, float, bool]], most: int = 5000
-) -> list[list[float]]:
-    """``[t, lat, lon, pump]`` rows of the driven track, at most ``most`` of them."""
-    step = max(1, -(-len(track) // most))
-    return [
-        [round(t, 3), round(lat, 8), round(lon, 8), float(pump)]
-        for t, lat, lon, pump in track[::step]
-    ]
+def active_of(mission: Mission) -> ActiveMission:
+    """What the rover link needs to know of a recorded mission."""
+    return ActiveMission(
+        id=mission.id,
+        parts=[[MissionItemSpec(**it) for it in part] for part in mission.parts],
+        stops=[Stop(**s) for s in mission.stops],
+        running=mission.state == RUNNING,
+    )
 
 
-def store_recording(*, session: Session, recording: Recording) -> Cruise | None:
-    """The cruise the rover really drove: cells sprayed with the pump on, its readings."""
-    mission = session.get(Mission, recording.mission_id)
-    if mission is None:
+def latest_live(*, session: Session) -> Mission | None:
+    """The newest mission that is uploaded or running (what the rover should hold)."""
+    return session.scalars(
+        select(Mission).where(Mission.state.in_((UPLOADED, RUNNING))).order_by(Mission.id.desc())
+    ).first()
+
+
+def list_for_field(*, session: Session, field_id: int) -> Sequence[Mission]:
+    return session.scalars(
+        select(Mission).where(Mission.field_id == field_id).order_by(Mission.id)
+    ).all()
+
+
+def mark_running(*, session: Session, mission_id: int) -> Mission:
+    mission = get(session=session, mission_id=mission_id)
+    mission.state, mission.started_at = RUNNING, utcnow()
+    return mission
+
+
+def require_state(mission: Mission, *states: str) -> None:
+    if mission.state not in states:
+        if mission.state in ENDED:
+            raise Conflict(f"mission {mission.id} has ended ({mission.state})")
+        raise Conflict(f"mission {mission.id} is {mission.state}, not {' or '.join(states)}")
+
+
+def save_samples(*, session: Session, mission_id: int, samples: list[Sample]) -> None:
+    session.execute(
+        insert(MissionSample),
+        [
+            {
+                "mission_id": mission_id,
+                "t": s.t,
+                "lat": s.lat,
+                "lon": s.lon,
+                "flow": s.flow,
+                "drought": s.drought,
+            }
+            for s in samples
+        ],
+    )
+
+
+def track_of(*, session: Session, mission_id: int) -> NDArray[np.float64]:
+    """``(k, 5)`` rows of t, lat, lon, flow, drought (NaN for position samples)."""
+    rows = session.execute(
+        select(
+            MissionSample.t,
+            MissionSample.lat,
+            MissionSample.lon,
+            MissionSample.flow,
+            MissionSample.drought,
+        )
+        .where(MissionSample.mission_id == mission_id)
+        .order_by(MissionSample.t, MissionSample.id)
+    ).all()
+    return np.array(
+        [(t, a, b, f, np.nan if d is None else d) for t, a, b, f, d in rows], dtype=float
+    ).reshape(-1, 5)
+
+
+def store_cruise(
+    *, session: Session, settings: Settings, mission_id: int, status: str, reason: str | None
+) -> Cruise | None:
+    """The cruise the rover really drove, from the mission's recorded track.
+
+    Water comes from the pump flow the vehicle reported (full flow ``pump_l_per_s``); each
+    interval's litres go to the crop cells within the spray radius of where the rover was.
+    The sensor's readings become one reading per cell (their mean and count).
+    """
+    mission = session.get(Mission, mission_id)
+    if mission is None or mission.state in ENDED:
         return None
     plan = session.get(Plan, mission.plan_id)
     field = fields.get(session=session, field_id=mission.field_id)
     grid, georef = fields.grid_of(field), fields.georef_of(field)
     rows, cols = grid.shape
-    track = np.array(
-        [(lat, lon, pump) for _, lat, lon, pump in recording.track], dtype=float
-    ).reshape(-1, 3)
-    r, c = georef.latlon_to_cell(track[:, 0], track[:, 1])
+    params = plan.params if plan else {}
+    radius = int(params.get("spray_radius", 1))
+    pump = float(params.get("pump_l_per_s", settings.pump_l_per_s))
+    track = track_of(session=session, mission_id=mission_id)
+    positions = track[np.isnan(track[:, 4])]
+    gr, gc = georef.latlon_to_grid(positions[:, 1], positions[:, 2])
+    r, c = np.floor(gr).astype(np.int64), np.floor(gc).astype(np.int64)
     inside = (r >= 0) & (r < rows) & (c >= 0) & (c < cols)
-    cells = np.stack([r[inside], c[inside]], axis=1)
-    pump = track[inside, 2] > 0.5
+    cells = np.stack([r, c], axis=1)
     path = [
-        cells[k].tolist() for k in range(len(cells)) if k == 0 or (cells[k] != cells[k - 1]).any()
+        cells[k].tolist()
+        for k in np.flatnonzero(inside)
+        if k == 0 or (cells[k] != cells[k - 1]).any()
     ]
-    radius = int((plan.params if plan else {}).get("spray_radius", 1))
-    sprayed = np.zeros(grid.shape, dtype=bool)
-    if pump.any():
-        sprayed = irrigated_mask(grid.shape, cells[pump], radius) & grid.traversable
-    planned: dict[tuple[int, int], float] = {}
-    if plan is not None and plan.result:
-        for step in plan.result[mission.round - 1]["irrigation"]:
-            planned[(step["row"], step["col"])] = (
-                planned.get((step["row"], step["col"]), 0.0) + step["litres"]
-            )
-    irrigated = np.argwhere(sprayed)
-    litres = float(sum(planned.get((int(a), int(b)), 0.0) for a, b in irrigated))
-    ended = datetime.fromtimestamp(recording.ended or recording.started, UTC)
+    dt = np.minimum(np.diff(positions[:, 0], append=positions[-1:, 0]), MAX_SAMPLE_GAP_S)
+    delivered = positions[:, 3] * pump * dt if len(positions) else np.zeros(0)
+    spraying = inside & (positions[:, 3] > 0.02) if len(positions) else inside
+    sprayed = irrigated_mask(grid.shape, cells[spraying], radius) & grid.traversable
+    per_cell = np.zeros(grid.shape)
+    for k in np.flatnonzero(spraying):
+        near = irrigated_mask(grid.shape, cells[k : k + 1], radius) & grid.crop
+        if near.any():
+            per_cell[near] += delivered[k] / near.sum()
+    # How deep the rover went into obstacles, water or off the field (cell-centre units).
+    depth = -clearance_at(grid, gr - 0.5, gc - 0.5) if len(positions) else np.zeros(1)
+    started = datetime.fromtimestamp(track[0, 0], UTC) if len(track) else utcnow()
+    ended = datetime.fromtimestamp(track[-1, 0], UTC) if len(track) else utcnow()
     cruise = Cruise(
         field_id=field.id,
         plan_id=mission.plan_id,
         round=mission.round,
         mode="driven",
-        status="complete"
-        if recording.status == "complete"
-        else "interrupted"
-        if recording.status == "interrupted"
-        else "stopped",
+        status=status,
         path=path,
-        irrigated=irrigated.tolist(),
-        litres=litres,
+        irrigated=np.argwhere(sprayed).tolist(),
+        litres=round(float(delivered.sum()), 3),
         readings_taken=0,
-        started_at=datetime.fromtimestamp(recording.started, UTC),
+        started_at=mission.started_at or started,
         ended_at=ended,
         extra={
             "mission_id": mission.id,
-            "track_points": len(recording.track),
-            "items_reached": recording.reached,
-            "items_total": recording.total,
-            "track": _decimated(recording.track),
+            "track_points": len(positions),
+            "metres": round(_metres(positions), 2),
+            "seconds": round(float(track[-1, 0] - track[0, 0]), 1) if len(track) else 0.0,
+            "incursion_m": round(float(max(depth.max(initial=0.0), 0.0)), 3),
+            "forecast": mission.forecast,
+            "track": _decimated(positions),
+            "litres_per_cell": [
+                [int(a), int(b), round(float(per_cell[a, b]), 4)]
+                for a, b in np.argwhere(per_cell > 0)
+            ],
+            "reason": reason,
         },
     )
     session.add(cruise)
     session.flush()
-    readings = []
-    if recording.readings:
-        arr = np.array([(t, lat, lon, v) for t, lat, lon, v in recording.readings])
-        rr, cc = georef.latlon_to_cell(arr[:, 1], arr[:, 2])
-        for k in np.flatnonzero((rr >= 0) & (rr < rows) & (cc >= 0) & (cc < cols)):
-            value = float(min(max(arr[k, 3], 0.0), 1.0))
-            readings.append(
-                Reading(
-                    field_id=field.id,
-                    cruise_id=cruise.id,
-                    sensor_id=ROVER_SENSOR,
-                    measured_at=datetime.fromtimestamp(arr[k, 0], UTC),
-                    lat=float(arr[k, 1]),
-                    lon=float(arr[k, 2]),
-                    row=int(rr[k]),
-                    col=int(cc[k]),
-                    kind="drought",
-                    value=value,
-                    drought=value,
-                )
-            )
-    session.add_all(readings)
-    cruise.readings_taken = len(readings)
-    mission.state = cruise.status
+    cruise.readings_taken = _store_readings(session, field.id, cruise.id, track, georef, grid.shape)
+    mission.state = status
+    mission.reason = reason
     mission.ended_at = utcnow()
     mission.cruise_id = cruise.id
     session.flush()
     return cruise
+
+
+def _decimated(positions: NDArray[np.float64], most: int = 3000) -> list[list[float]]:
+    """``[t, lat, lon, flow]`` rows of the driven track, at most ``most`` of them."""
+    step = max(1, -(-len(positions) // most))
+    return [
+        [round(t, 2), round(lat, 8), round(lon, 8), round(flow, 3)]
+        for t, lat, lon, flow, _ in positions[::step].tolist()
+    ]
+
+
+def _metres(positions: NDArray[np.float64], step_m: float = 0.3) -> float:
+    """Distance driven: the position estimate wanders a few centimetres while the rover
+    stands, so only moves of ``step_m`` from the last counted point count."""
+    if len(positions) < 2:
+        return 0.0
+    from pyproj import Geod
+
+    geod = Geod(ellps="WGS84")
+    total, last = 0.0, positions[0]
+    for row in positions[1:]:
+        _, _, d = geod.inv(last[2], last[1], row[2], row[1])
+        if d >= step_m:
+            total, last = total + d, row
+    return float(total)
+
+
+def _store_readings(
+    session: Session,
+    field_id: int,
+    cruise_id: int,
+    track: NDArray[np.float64],
+    georef: Any,
+    shape: tuple[int, int],
+) -> int:
+    """One reading per cell the sensor read: the mean of its readings, at the last one."""
+    readings = track[~np.isnan(track[:, 4])]
+    if not len(readings):
+        return 0
+    r, c = georef.latlon_to_cell(readings[:, 1], readings[:, 2])
+    inside = (r >= 0) & (r < shape[0]) & (c >= 0) & (c < shape[1])
+    flat = r[inside] * shape[1] + c[inside]
+    values = np.clip(readings[inside, 4], 0.0, 1.0)
+    rows = []
+    for cell in np.unique(flat):
+        pick = np.flatnonzero(flat == cell)
+        last = pick[-1]
+        mean = float(values[pick].mean())
+        sub = readings[inside][last]
+        rows.append(
+            Reading(
+                field_id=field_id,
+                cruise_id=cruise_id,
+                sensor_id=ROVER_SENSOR,
+                measured_at=datetime.fromtimestamp(sub[0], UTC),
+                lat=float(sub[1]),
+                lon=float(sub[2]),
+                row=int(cell // shape[1]),
+                col=int(cell % shape[1]),
+                kind="drought",
+                value=round(mean, 4),
+                drought=round(mean, 4),
+                samples=len(pick),
+            )
+        )
+    session.add_all(rows)
+    return len(rows)

@@ -9,6 +9,7 @@ from typing import Any
 from sqlalchemy import select
 from sqlalchemy.orm import Session
 
+from app.config import Settings
 from app.db import get_or_404
 from app.errors import InvalidInput, NotFound
 from app.models import Field, Job, Plan
@@ -28,13 +29,22 @@ def planner_params(params: dict[str, Any]) -> PlanParams:
         irrigation=IrrigationParams(
             tank_litres=params.get("tank_litres", 20.0),
             litres_per_m2=params.get("litres_per_m2", 1.0),
+            pump_l_per_s=params.get("pump_l_per_s", 0.2),
+            speed=params.get("speed", 1.0),
+            refill_seconds=params.get("refill_seconds", 60.0),
         ),
         spray_radius=params.get("spray_radius", 1),
     )
 
 
-def create(*, session: Session, field: Field, data: PlanCreate) -> tuple[Plan, Job]:
-    """Check the cells and reachability now (a 422, not a failed job), then queue it."""
+def create(
+    *, session: Session, field: Field, data: PlanCreate, settings: Settings
+) -> tuple[Plan, Job]:
+    """Check the cells and reachability now (a 422, not a failed job), then queue it.
+
+    The rover's cruise speed, pump flow and refill time (server settings) are stored with
+    the plan, so its water, time and routes are the rover's.
+    """
     grid = grid_of(field)
     start = grid.check_cell(data.start, "start")
     target = grid.check_cell(data.target, "target")
@@ -42,6 +52,11 @@ def create(*, session: Session, field: Field, data: PlanCreate) -> tuple[Plan, J
         raise InvalidInput(f"start and target are the same cell {start}")
     require_reachable(grid, start, target)
     params = data.model_dump(exclude={"start", "target", "rounds", "algorithm", "seed"})
+    params |= {
+        "speed": settings.rover_speed_m_s,
+        "pump_l_per_s": settings.pump_l_per_s,
+        "refill_seconds": settings.refill_seconds,
+    }
     planner_params(params)  # the planner validates its own ranges too
     plan = Plan(
         field_id=field.id,

@@ -38,7 +38,14 @@ def test_plan_runs_in_the_background_and_reports_every_round(client: TestClient)
     sprayed = [[s["row"], s["col"]] for s in steps if s["action"] == "spray"]
     assert sprayed[0] == [0, 2] and sprayed[-1] == [6, 11]
     assert abs(sum(s["litres"] for s in steps) - r1["litres"]) < 1e-3
-    assert all(0.1 <= s["speed"] <= 0.7 for s in steps)
+    # The rover's flow and stops deliver each step's litres at its cruise speed and pump.
+    pump, speed = got["params"]["pump_l_per_s"], got["params"]["speed"]
+    for prev, s in zip(steps, steps[1:], strict=False):
+        crossing = (s["metres"] - prev["metres"]) / speed
+        if s["action"] == "spray" and s["litres"] > 0:
+            delivered = pump * (s["flow"] * crossing + s["dwell"])
+            assert abs(delivered - s["litres"]) < 1e-3 and 0 <= s["flow"] <= 1
+    assert r1["drive"]["metres"] >= r1["length_m"] * 0.9 and r1["drive"]["seconds"] > 0
     listed = client.get(f"/api/fields/{f['id']}/plans").json()
     assert [p["id"] for p in listed] == [plan["id"]] and listed[0]["results"] is None
 

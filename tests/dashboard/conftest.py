@@ -78,11 +78,12 @@ def stack(tmp_path_factory: pytest.TempPathFactory) -> Iterator[dict[str, Any]]:
         api_token=TOKEN,
         rover_url=f"udpin://127.0.0.1:{port}",
         refill_seconds=2,
+        pump_l_per_s=1.5,  # stops (on the wall clock) of a second or two
         progress_interval_s=0.1,
     )
     lat, lon = GeoReference(FIELD_LAT, FIELD_LON, 1.0).cell_to_latlon([START[0]], [START[1]])
     with (
-        sim_rover("--home", f"{lat[0]},{lon[0]}", speedup=25, port=port),
+        sim_rover("--home", f"{lat[0]},{lon[0]}", "--heading", "135", speedup=25, port=port),
         ThreadedServer(settings) as server,
     ):
         yield {"url": server.url, "data": data}

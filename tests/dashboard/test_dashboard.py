@@ -56,7 +56,7 @@ def test_map_to_plan_to_rover_to_recorded_cruise(
 ) -> None:
     page.goto("/")
     upload_field(page, tmp_path, "Browser plot")
-    assert "8x16 cells" in page.text_content("#field-title")
+    assert f"{len(FARM)}x{len(FARM[0])} cells" in page.text_content("#field-title")
     click_cell(page, *START)
     click_cell(page, *TARGET)
     assert page.input_value("#plan-form input[name=start]") == "0,2"
@@ -79,8 +79,8 @@ def test_map_to_plan_to_rover_to_recorded_cruise(
     assert pixel(page, *middle) == ROUTE_RGB  # the route is drawn over the map
     far = next(
         (r, c)
-        for r in range(8)
-        for c in range(16)
+        for r in range(len(FARM))
+        for c in range(len(FARM[0]))
         if min(max(abs(r - a), abs(c - b)) for a, b in path) > 2 and FARM[r][c] == "c"
     )
     assert pixel(page, *far) != ROUTE_RGB

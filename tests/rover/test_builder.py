@@ -1,10 +1,18 @@
-"""The mission builder on hand-made irrigation steps."""
+"""The mission builder: a stored round result becomes items PX4 runs and stops we make."""
 
 import math
 
+import numpy as np
 import pytest
 
-from app.rover.builder import MissionError, MissionSettings, build_mission, route_metres
+from app.report import round_to_dict
+from app.rover.builder import (
+    MissionError,
+    MissionSettings,
+    build_mission,
+    irrigation_of,
+    waypoints,
+)
 from app.rover.protocol import (
     DO_CHANGE_SPEED,
     DO_SET_ACTUATOR,
@@ -14,115 +22,125 @@ from app.rover.protocol import (
     checksum,
     first_difference,
 )
+from planner import GeoReference, IrrigationParams, PlanParams, parse_text, plan
+from planner.colony import ColonyParams
+from planner.vehicle import Vehicle
+
+GEO = GeoReference(20.0, 110.0, 1.0)
+STRIP = parse_text("\n".join(["~~.........cccccccc...."] * 9))
 
 
-def step(r: int, c: int, speed: float, litres: float, action: str = "spray") -> dict:
-    return {
-        "row": r,
-        "col": c,
-        "lat": 20.0 - r * 1e-5,
-        "lon": 110.0 + c * 1e-5,
-        "metres": 0.0,
-        "litres": litres,
-        "speed": speed,
-        "action": action,
-    }
-
-
-L_SHAPE = [
-    step(0, 0, 0.7, 0),
-    step(0, 1, 0.35, 1),
-    step(0, 2, 0.35, 1),
-    step(0, 3, 0.35, 1),
-    step(1, 3, 0.7, 0),
-    step(2, 3, 0.7, 0),
-]
-
-
-def test_waypoints_only_where_the_leg_changes() -> None:
-    items = build_mission(L_SHAPE, MissionSettings(acceptance_radius_m=0.8))
-    kinds = [(it.command, it.param1 if it.command != NAV_WAYPOINT else None) for it in items]
-    assert kinds == [
-        (NAV_WAYPOINT, None),
-        (DO_CHANGE_SPEED, 1.0),
-        (DO_SET_ACTUATOR, 1.0),
-        (NAV_WAYPOINT, None),
-        (DO_CHANGE_SPEED, 1.0),
-        (DO_SET_ACTUATOR, -1.0),
-        (NAV_WAYPOINT, None),
-    ]
-    wps = [it for it in items if it.command == NAV_WAYPOINT]
-    assert [it.latlon for it in wps] == [(20.0, 110.0), (20.0, 110.00003), (19.99998, 110.00003)]
-    assert [it.param2 for it in items if it.command == DO_CHANGE_SPEED] == [0.35, 0.7]
-    assert all(it.param2 == 0.8 and math.isnan(it.param4) and it.frame == 6 for it in wps)
-    assert all(it.frame == 2 for it in items if it.command != NAV_WAYPOINT)
-    assert [it.seq for it in items] == list(range(7))
-    assert [it.current for it in items] == [1, 0, 0, 0, 0, 0, 0]
-    assert not {it.command for it in items} & FORBIDDEN_COMMANDS
-
-
-def test_a_speed_change_on_a_straight_run_needs_a_waypoint() -> None:
-    run = [step(0, 0, 0.7, 0), step(0, 1, 0.7, 0), step(0, 2, 0.2, 2), step(0, 3, 0.2, 2)]
-    items = build_mission(run, MissionSettings())
-    wps = [it.latlon for it in items if it.command == NAV_WAYPOINT]
-    assert wps == [(20.0, 110.0), (20.0, 110.00001), (20.0, 110.00003)]
-    # The pump comes on for the slow leg and goes off at the end of the mission.
-    assert items[-1].command == DO_SET_ACTUATOR and items[-1].param1 == -1.0
-
-
-def test_refill_stop_waits_with_the_pump_off() -> None:
-    path = [
-        step(0, 0, 0.7, 0),
-        step(0, 1, 0.3, 2),
-        step(0, 0, 0.7, 0, "detour"),
-        step(0, 0, 0.7, 0, "refill"),
-        step(0, 1, 0.3, 2),
-        step(0, 2, 0.3, 2),
-    ]
-    items = build_mission(path, MissionSettings(refill_seconds=45))
-    names = [it.name for it in items]
-    k = names.index("NAV_DELAY")
-    assert items[k].param1 == 45.0
-    assert items[k - 1].command == NAV_WAYPOINT and items[k - 1].latlon == (20.0, 110.0)
-    pump_before = [it.param1 for it in items[:k] if it.command == DO_SET_ACTUATOR]
-    assert pump_before == [1.0, -1.0]  # on for (0,1), off for the detour to water
-    pump_after = [it.param1 for it in items[k:] if it.command == DO_SET_ACTUATOR]
-    assert pump_after[0] == 1.0
-    assert names.count("NAV_DELAY") == 1 and NAV_DELAY not in FORBIDDEN_COMMANDS
-
-
-def test_bad_rounds_are_refused() -> None:
-    with pytest.raises(MissionError, match="fewer than two cells"):
-        build_mission([step(0, 0, 0.7, 0)], MissionSettings())
-    far = [dict(step(0, 0, 0.7, 0), lat=95.0), step(0, 1, 0.7, 0)]
-    with pytest.raises(MissionError, match="latitude 95.0, out of range"):
-        build_mission(far, MissionSettings())
-    with pytest.raises(MissionError, match="more than the vehicle's capacity of 4"):
-        build_mission(L_SHAPE, MissionSettings(capacity=4))
-
-
-def test_checksum_and_comparison() -> None:
-    items = build_mission(L_SHAPE, MissionSettings())
-    again = build_mission(L_SHAPE, MissionSettings())
-    assert checksum(items) == checksum(again) and len(checksum(items)) == 8
-    assert first_difference(items, again) is None
-    changed = [
-        *items[:3],
-        items[3].__class__(**{**items[3].as_dict(), "x": items[3].x + 1}),
-        *items[4:],
-    ]
-    assert checksum(changed) != checksum(items)
-    assert first_difference(items, changed) == (
-        f"item 3 (NAV_WAYPOINT): x sent {items[3].x}, read back {items[3].x + 1}"
+def round_result(field, start, target, **irrigation):  # type: ignore[no-untyped-def]
+    params = PlanParams(
+        colony=ColonyParams(ants=10, iterations=10), irrigation=IrrigationParams(**irrigation)
     )
-    assert first_difference(items, items[:-1]) == "the vehicle holds 6 items, 7 were sent"
-    # float32 round trips are not differences
-    f32 = [items[0].__class__(**{**items[1].as_dict(), "param2": 0.35000000001}), *items[1:]]
-    assert first_difference([items[1], *items[1:]], f32) is None
+    result = plan(field, start, target, params=params, seed=3, vehicle=Vehicle())
+    return round_to_dict(result.rounds[0], GEO, shape=field.shape)
 
 
-def test_route_length() -> None:
-    items = build_mission(L_SHAPE, MissionSettings())
-    # 3e-5 deg of longitude at 20 N plus 2e-5 deg of latitude.
-    expected = 3e-5 * 111_195 * math.cos(math.radians(20)) + 2e-5 * 111_195
-    assert route_metres(items) == pytest.approx(expected, rel=1e-3)
+def test_a_round_becomes_speed_pump_and_waypoint_items_in_px4_frames() -> None:
+    result = round_result(STRIP, (4, 4), (4, 21), tank_litres=200.0)
+    built = build_mission(
+        STRIP, GEO, result, MissionSettings(), vehicle=Vehicle(), pump_l_per_s=0.2
+    )
+    items = built.items
+    assert items[0].command == DO_CHANGE_SPEED and items[0].param2 == 1.0
+    assert items[1].command == DO_SET_ACTUATOR and items[1].param1 == -1.0
+    assert items[-1].command == DO_SET_ACTUATOR and items[-1].param1 == -1.0
+    assert not {it.command for it in items} & (FORBIDDEN_COMMANDS | {NAV_DELAY})
+    assert all(it.frame == 6 for it in waypoints(items))
+    assert all(it.frame == 2 for it in items if it.command != NAV_WAYPOINT)
+    assert [it.seq for it in items] == list(range(len(items)))
+    assert [it.current for it in items] == [1] + [0] * (len(items) - 1)
+    # The pump runs over the crop (columns 11..18, and one cell beyond for the spray
+    # radius) and is off elsewhere: actuator values between off (-1) and on (+1).
+    pump = -1.0
+    on_over: list[float] = []
+    for it in items:
+        if it.command == DO_SET_ACTUATOR:
+            pump = it.param1
+        elif it.command == NAV_WAYPOINT and pump > -1.0:
+            on_over.append(GEO.latlon_to_grid([it.x / 1e7], [it.y / 1e7])[1][0])
+    assert on_over and 10 <= min(on_over) and max(on_over) <= 21
+    # Wet soil is not watered: nothing left to stop for when the plan's dose is small.
+    assert built.forecast()["litres"] == pytest.approx(result["litres"], rel=0.15)
+
+
+def test_the_mission_is_cut_into_parts_that_end_at_the_stops() -> None:
+    result = round_result(STRIP, (4, 4), (4, 21), tank_litres=200.0, pump_l_per_s=0.2)
+    built = build_mission(
+        STRIP, GEO, result, MissionSettings(), vehicle=Vehicle(), pump_l_per_s=0.2
+    )
+    assert built.stops, "1 L/m2 on 3 cells a step is more than 0.2 L/s gives in a second"
+    assert len(built.parts) == len(built.stops) + 1  # the route does not end on a stop here
+    for k, part in enumerate(built.parts):
+        assert [it.seq for it in part] == list(range(len(part)))
+        assert part[0].command == DO_CHANGE_SPEED and part[-1].command == DO_SET_ACTUATOR
+        if k:  # each part starts where the previous one stopped
+            prev = [it for it in built.parts[k - 1] if it.command == NAV_WAYPOINT][-1]
+            first = next(it for it in part if it.command == NAV_WAYPOINT)
+            assert (first.x, first.y) == (prev.x, prev.y)
+    for stop in built.stops:
+        # Spraying standing: the part leaves the pump at full flow when it ends.
+        assert built.parts[stop.part][-1].param1 == 1.0 and not stop.refill
+    assert built.parts[-1][-1].param1 == -1.0  # and off at the end of the route
+    water = irrigation_of(result)
+    held = sum(s.seconds for s in built.stops)
+    assert held == pytest.approx(float(water.dwell.sum()), rel=1e-3)
+    flat = built.items
+    assert [it.seq for it in flat] == list(range(len(flat)))
+    assert len(flat) == sum(len(p) for p in built.parts)
+
+
+def test_the_rover_facing_away_gets_a_turn_first_and_the_forecast_says_so() -> None:
+    result = round_result(STRIP, (4, 4), (4, 21), tank_litres=200.0)
+    ahead = build_mission(
+        STRIP, GEO, result, MissionSettings(), vehicle=Vehicle(), pump_l_per_s=0.2, heading_deg=90
+    )
+    behind = build_mission(
+        STRIP, GEO, result, MissionSettings(), vehicle=Vehicle(), pump_l_per_s=0.2, heading_deg=270
+    )
+    assert behind.waypoints > ahead.waypoints
+    assert behind.forecast()["metres"] > ahead.forecast()["metres"] + 2.0
+    assert behind.forecast()["incursion_m"] == 0.0
+
+
+def test_a_rover_that_cannot_turn_is_told_so() -> None:
+    lane = parse_text("#" * 12 + "\n" + "." * 12 + "\n" + "#" * 12)
+    result = round_result(lane, (1, 0), (1, 11))
+    with pytest.raises(MissionError, match="turn the rover by hand"):
+        build_mission(
+            lane,
+            GEO,
+            result,
+            MissionSettings(),
+            vehicle=Vehicle(),
+            pump_l_per_s=0.2,
+            heading_deg=270,
+        )
+
+
+def test_capacity_and_checksum() -> None:
+    result = round_result(STRIP, (4, 4), (4, 21), tank_litres=200.0)
+    with pytest.raises(MissionError, match="more than the vehicle's capacity of 5"):
+        build_mission(
+            STRIP, GEO, result, MissionSettings(capacity=5), vehicle=Vehicle(), pump_l_per_s=0.2
+        )
+    a = build_mission(
+        STRIP, GEO, result, MissionSettings(), vehicle=Vehicle(), pump_l_per_s=0.2
+    ).items
+    assert len(checksum(a)) == 8 and checksum(a) == checksum(list(a))
+    b = [*a[:-1], type(a[-1])(**{**a[-1].as_dict(), "param1": 0.5})]
+    assert checksum(a) != checksum(b)
+    assert (
+        first_difference(a, b)
+        == f"item {a[-1].seq} (DO_SET_ACTUATOR): param1 sent -1.0, read back 0.5"
+    )
+    assert first_difference(a, a[:-1]).startswith("the vehicle holds")  # type: ignore[union-attr]
+
+
+def test_the_pump_value_maps_flow_onto_the_actuator_range() -> None:
+    s = MissionSettings(pump_on=1.0, pump_off=-1.0)
+    assert [s.pump_value(f) for f in (0.0, 0.5, 1.0)] == [-1.0, 0.0, 1.0]
+    assert MissionSettings(pump_on=0.8, pump_off=0.0).pump_value(0.5) == 0.4
+    assert math.isclose(np.float64(s.pump_value(0.25)), -0.5)

@@ -1,18 +1,21 @@
-"""The app's rover link (asyncio) against the simulator: uploads of 10 to 500 items."""
+"""The rover link (its own thread and loop) against the simulator over UDP loopback."""
 
 from __future__ import annotations
 
 import asyncio
 import math
 import os
+import signal
+import time
 
 import pytest
 
 from app.errors import Conflict
-from app.rover.link import RoverLink
+from app.rover.link import LinkHooks, RoverLink
 from app.rover.protocol import FRAME_GLOBAL_RELATIVE_ALT_INT, NAV_WAYPOINT, MissionItemSpec
+from app.rover.state import ActiveMission, Sample
 
-from .conftest import sim_rover
+from .conftest import sim_rover, wait_for
 
 pytestmark = pytest.mark.slow
 HOME = (20.0, 110.0)
@@ -44,27 +47,50 @@ def grid_mission(n: int) -> list[MissionItemSpec]:
     return items
 
 
-def test_uploads_of_10_100_500_items_are_verified(capsys: pytest.CaptureFixture[str]) -> None:
-    async def run(port: int) -> dict[int, float]:
-        link = RoverLink(f"udpin://127.0.0.1:{port}", connect_timeout_s=15)
-        await link.start()
-        try:
-            times = {}
-            for n in (10, 100, 500):
-                report = await link.upload(grid_mission(n), max_first_waypoint_m=50)
-                assert report.count == n and link.loaded_mission is None
-                times[n] = report.seconds
-            # One transfer at a time: a second upload waits for the first.
-            both = await asyncio.gather(
-                link.upload(grid_mission(50), 50), link.upload(grid_mission(60), 50)
-            )
-            assert [b.count for b in both] == [50, 60]
-            return times
-        finally:
-            await link.stop()
+class Store:
+    """The link's hooks, keeping what it would write to the database."""
 
+    def __init__(self) -> None:
+        self.samples: dict[int, list[Sample]] = {}
+        self.ended: list[tuple[int, str, str | None]] = []
+
+    def hooks(self) -> LinkHooks:
+        return LinkHooks(
+            save_samples=lambda m, rows: self.samples.setdefault(m, []).extend(rows),
+            finish=lambda m, status, reason: self.ended.append((m, status, reason)),
+        )
+
+
+def linked(port: int, store: Store, **kw: float) -> RoverLink:
+    link = RoverLink(f"udpin://127.0.0.1:{port}", store.hooks(), connect_timeout_s=15, **kw)
+    link.start()
+    wait_for(lambda: link.snapshot()["lat"] is not None, 15, "the rover's position")
+    return link
+
+
+def test_uploads_of_10_100_500_items_are_verified(capsys: pytest.CaptureFixture[str]) -> None:
+    store = Store()
     with sim_rover("--home", f"{HOME[0]},{HOME[1]}") as (port, _):
-        times = asyncio.run(run(port))
+        link = linked(port, store)
+        try:
+
+            async def run() -> dict[int, float]:
+                times = {}
+                for n in (10, 100, 500):
+                    report = await link.call(link.upload(grid_mission(n)))
+                    assert report.count == n
+                    times[n] = report.seconds
+                # One transfer at a time: a second upload waits for the first.
+                both = await asyncio.gather(
+                    link.call(link.upload(grid_mission(50))),
+                    link.call(link.upload(grid_mission(60))),
+                )
+                assert [b.count for b in both] == [50, 60]
+                return times
+
+            times = asyncio.run(run())
+        finally:
+            link.stop()
     with capsys.disabled():
         print(
             "\nupload seconds (read-back not included):", {n: round(t, 3) for n, t in times.items()}
@@ -73,59 +99,58 @@ def test_uploads_of_10_100_500_items_are_verified(capsys: pytest.CaptureFixture[
 
 
 def test_a_mission_beyond_the_vehicle_capacity_is_refused() -> None:
-    async def run(port: int) -> str:
-        link = RoverLink(f"udpin://127.0.0.1:{port}", connect_timeout_s=15)
-        await link.start()
+    store = Store()
+    with sim_rover("--home", f"{HOME[0]},{HOME[1]}", "--capacity", "20") as (port, _):
+        link = linked(port, store)
         try:
             with pytest.raises(Conflict) as refused:
-                await link.upload(grid_mission(30), 50)
-            return str(refused.value.detail)
+                asyncio.run(link.call(link.upload(grid_mission(30))))
         finally:
-            await link.stop()
-
-    with sim_rover("--home", f"{HOME[0]},{HOME[1]}", "--capacity", "20") as (port, _):
-        detail = asyncio.run(run(port))
-    assert detail.endswith("MAV_MISSION_NO_SPACE")
+            link.stop()
+    assert refused.value.detail.endswith("MAV_MISSION_NO_SPACE")
 
 
-@pytest.mark.sitl
-def test_real_px4_sitl_runs_a_built_mission() -> None:
-    """The same path as the app: build, upload, read back, arm, start, progress, stop."""
-    url = os.environ.get("FIELDANT_SITL_URL")
-    if not url:
-        pytest.skip("FIELDANT_SITL_URL is not set: no PX4 SITL to talk to (see compose.yaml)")
-    from app.rover.builder import MissionSettings, build_mission
-
-    async def run() -> None:
-        link = RoverLink(url, connect_timeout_s=30)
-        await link.start()
+def test_a_vehicle_that_falls_silent_briefly_keeps_its_recording() -> None:
+    """SIGSTOP freezes the simulator: heartbeats stop, the link notices, then recovers."""
+    store = Store()
+    with sim_rover("--home", f"{HOME[0]},{HOME[1]}", speedup=1) as (port, proc):
+        link = linked(port, store, lost_timeout_s=8)
         try:
-            lat0, lon0 = await link._home()
-            path = [
-                {
-                    "row": 0,
-                    "col": k,
-                    "lat": lat0,
-                    "lon": lon0 + k * 2 / 111_000,
-                    "metres": 2.0 * k,
-                    "litres": float(k % 2),
-                    "speed": 0.5 if k % 2 else 0.7,
-                    "action": "spray",
-                }
-                for k in range(8)
-            ]
-            items = build_mission(path, MissionSettings(acceptance_radius_m=1.0))
-            report = await link.upload(items, max_first_waypoint_m=100)
-            assert report.count == len(items)
-            link.loaded_mission = 1
-            await link.start_mission(1)
-            for _ in range(600):
-                if (link.state.get("mission_current") or 0) >= 1:
-                    break
-                await asyncio.sleep(0.1)
-            assert (link.state.get("mission_current") or 0) >= 1, link.state
-            assert await link.stop_mission(1) in ("hold", "clear")
+            items = grid_mission(20)
+            asyncio.run(link.call(link.upload(items)))
+            link.load(ActiveMission(1, [items], []))
+            asyncio.run(link.call(link.start_mission(1)))
+            assert link.snapshot()["recording"]
+            os.kill(proc.pid, signal.SIGSTOP)
+            wait_for(lambda: not link.snapshot()["connected"], 10, "the link to notice")
+            time.sleep(1.0)
+            os.kill(proc.pid, signal.SIGCONT)
+            wait_for(lambda: link.snapshot()["connected"], 10, "the vehicle to come back")
+            assert link.snapshot()["recording"] and store.ended == []
+            before = len(store.samples.get(1, []))
+            wait_for(lambda: len(store.samples.get(1, [])) > before + 5, 10, "new samples")
+            os.kill(proc.pid, signal.SIGSTOP)
+            wait_for(lambda: store.ended, 20, "the recording to be closed")
+            assert store.ended[0][:2] == (1, "interrupted")
+            assert "no message from the rover" in (store.ended[0][2] or "")
+            os.kill(proc.pid, signal.SIGCONT)
+            wait_for(lambda: link.snapshot()["connected"], 10, "the vehicle to come back")
+            assert link.snapshot()["lat"] is not None  # where the rover is, after the loss
         finally:
-            await link.stop()
+            link.stop()
 
-    asyncio.run(run())
+
+def test_positions_that_are_not_real_never_reach_the_track() -> None:
+    store = Store()
+    with sim_rover("--home", f"{HOME[0]},{HOME[1]}", "--glitch-every", "3", speedup=2) as (port, _):
+        link = linked(port, store)
+        try:
+            items = grid_mission(60)
+            asyncio.run(link.call(link.upload(items)))
+            link.load(ActiveMission(7, [items], []))
+            asyncio.run(link.call(link.start_mission(7)))
+            wait_for(lambda: len(store.samples.get(7, [])) > 40, 20, "samples")
+        finally:
+            link.stop()
+    rows = store.samples[7]
+    assert all(abs(s.lat - HOME[0]) < 0.001 and abs(s.lon - HOME[1]) < 0.001 for s in rows)

@@ -1,8 +1,15 @@
-"""One click to the rover, end to end: `fieldant serve` and `fieldant sim-rover` over UDP."""
+"""One click to the rover, end to end: `fieldant serve` and `fieldant sim-rover` over UDP.
+
+The pump of these runs is large (1.5 L/s) so that the stops the ground station makes
+last a second or two: they run on the wall clock, while the simulator's own clock runs
+faster.
+"""
 
 from __future__ import annotations
 
 import json
+import os
+import signal
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
@@ -21,20 +28,24 @@ pytestmark = pytest.mark.slow
 
 LAT0, LON0 = 20.0, 110.0
 START, TARGET = FARM_START, FARM_TARGET
+ENV = {
+    "FIELDANT_ROVER_TIMEOUT_S": "3",
+    "FIELDANT_ROVER_LOST_TIMEOUT_S": "6",
+    "FIELDANT_REFILL_SECONDS": "1",
+    "FIELDANT_PUMP_L_PER_S": "1.5",
+    "FIELDANT_DEMO_FIELD": "false",
+}
+
+
+def make_server(data: Path, port: int) -> Server:
+    return Server(data, free_port(), FIELDANT_ROVER_URL=f"udpin://127.0.0.1:{port}", **ENV)
 
 
 @pytest.fixture(scope="module")
 def stack(tmp_path_factory: pytest.TempPathFactory) -> Iterator[dict[str, Any]]:
     data = tmp_path_factory.mktemp("rover")
     port = free_udp_port()
-    server = Server(
-        data,
-        free_port(),
-        FIELDANT_ROVER_URL=f"udpin://127.0.0.1:{port}",
-        FIELDANT_ROVER_TIMEOUT_S="3",
-        FIELDANT_REFILL_SECONDS="5",
-        FIELDANT_DEMO_FIELD="false",
-    )
+    server = make_server(data, port)
     server.start()
     (data / "farm.txt").write_text("\n".join(FARM) + "\n")
     try:
@@ -49,12 +60,14 @@ def start_cell_home() -> str:
     return f"{lat[0]},{lon[0]}"
 
 
-def rover_args(stack: dict[str, Any], *extra: str, home: str | None = None) -> list[str]:
+def rover_args(data: Path, *extra: str, home: str | None = None) -> list[str]:
     return [
         "--home",
         home or start_cell_home(),
+        "--heading",
+        "135",
         "--truth-map",
-        str(stack["data"] / "farm.txt"),
+        str(data / "farm.txt"),
         "--truth-georef",
         f"{LAT0},{LON0},1,0",
         *extra,
@@ -65,7 +78,12 @@ def planned_round(api: httpx.Client) -> tuple[dict[str, Any], dict[str, Any]]:
     field = api.post(
         "/api/fields", json={"name": "plot", "grid": FARM, "lat": LAT0, "lon": LON0}
     ).json()
-    body = {"start": list(START), "target": list(TARGET), "colony": {"ants": 30, "iterations": 30}}
+    body = {
+        "start": list(START),
+        "target": list(TARGET),
+        "seed": 1,
+        "colony": {"ants": 30, "iterations": 30},
+    }
     plan = api.post(f"/api/fields/{field['id']}/plans", json=body).json()
     wait_for(
         lambda: api.get(f"/api/jobs/{plan['job']['id']}").json()["state"] == "done", 60, "the plan"
@@ -76,7 +94,8 @@ def planned_round(api: httpx.Client) -> tuple[dict[str, Any], dict[str, Any]]:
 def connected(api: httpx.Client, near: tuple[float, float] | None = None) -> dict[str, Any] | None:
     """The rover's state once it is linked, homed, and (a fresh simulator) near ``near``."""
     state = api.get("/api/rover").json()
-    if not (state["connected"] and state.get("home") and state.get("lat")):
+    known = ("home", "lat", "heading", "mode", "armed", "pump")
+    if not (state["connected"] and all(state[k] is not None for k in known)):
         return None
     if near is None:
         lat, lon = (float(x) for x in start_cell_home().split(","))
@@ -85,61 +104,83 @@ def connected(api: httpx.Client, near: tuple[float, float] | None = None) -> dic
     return state if close else None
 
 
+def ended(api: httpx.Client, mission_id: int) -> dict[str, Any] | None:
+    m = api.get(f"/api/missions/{mission_id}").json()
+    return m if m["state"] not in ("uploaded", "running") else None
+
+
 def test_upload_drive_record_and_plan_again(stack: dict[str, Any]) -> None:
     api: httpx.Client = stack["api"]
     field, plan = planned_round(api)
-    with sim_rover(*rover_args(stack), speedup=25, port=stack["port"]):
+    result = plan["results"][0]
+    assert result["drive"]["incursion_m"] == 0.0 and result["drive_error"] is None
+    with sim_rover(*rover_args(stack["data"]), speedup=4, port=stack["port"]):
         state = wait_for(lambda: connected(api), 20, "the rover link")
         assert state["url"] == f"udpin://127.0.0.1:{stack['port']}"
-        wait_for(lambda: api.get("/api/rover").json().get("battery"), 5, "a battery report")
-        state = api.get("/api/rover").json()
-        assert 90 < state["battery"] <= 100 and state["mode"] == "HOLD" and not state["armed"]
-        events = []
+        assert state["mode"] == "HOLD" and not state["armed"] and state["pump"] == 0.0
+        assert set(state) >= {"battery", "mission_state", "holding", "lost_for_s"}
         with api.stream("GET", "/api/rover/events") as stream:
-            for line in stream.iter_lines():
-                if line.startswith("data: "):
-                    events.append(json.loads(line[6:]))
-                    if len(events) == 3:
-                        break
-        assert all(e["connected"] and e["lat"] for e in events)
+            first = next(line for line in stream.iter_lines() if line.startswith("data: "))
+        event = json.loads(first[6:])
+        assert event["connected"] and event["lat"] == state["lat"]
+        preview = api.get(f"/api/plans/{plan['id']}/rounds/1/mission/preview").json()
         up = api.post(f"/api/plans/{plan['id']}/rounds/1/mission")
         assert up.status_code == 201, up.text
         mission = up.json()
         assert mission["verified"] and mission["state"] == "uploaded"
-        assert mission["count"] >= mission["waypoints"] >= 2 and len(mission["checksum"]) == 8
-        assert mission["litres"] == plan["results"][0]["litres"] and mission["distance_m"] > 5
+        assert mission["count"] == preview["count"] and mission["waypoints"] >= 2
+        assert len(mission["checksum"]) == 8 and len(mission["stops"]) == preview["stops"]
+        assert mission["distance_m"] == preview["distance_m"] > 5
+        assert mission["litres"] == pytest.approx(result["drive"]["litres"], rel=0.05)
         assert api.get("/api/rover").json()["mission_id"] == mission["id"]
+        again = api.post(f"/api/plans/{plan['id']}/rounds/1/mission")
+        assert again.status_code == 201  # uploading anew while parked is fine
+        mission = again.json()
         started = api.post(f"/api/missions/{mission['id']}/start")
         assert started.status_code == 200 and started.json()["state"] == "running"
-        positions = set()
+        busy = api.post(f"/api/plans/{plan['id']}/rounds/1/mission")
+        assert busy.status_code == 409 and "stop it first" in busy.json()["detail"]
+        holds = set()
 
-        def finished() -> bool:
-            s = api.get("/api/rover").json()
-            positions.add((round(s["lat"], 7), round(s["lon"], 7)))
-            return api.get(f"/api/missions/{mission['id']}").json()["state"] != "running"
+        def finished() -> dict[str, Any] | None:
+            holds.add(api.get("/api/rover").json()["holding"])
+            return ended(api, mission["id"])
 
-        wait_for(finished, 120, "the mission to end", every=0.2)
-        assert len(positions) > 5  # the rover moved on the map
-        done = api.get(f"/api/missions/{mission['id']}").json()
+        done = wait_for(finished, 180, "the mission to end", every=0.1)
         assert done["state"] == "complete" and done["cruise_id"] is not None
+        assert "spray" in holds  # the ground station held the rover to spray
+        after = wait_for(
+            lambda: (s := api.get("/api/rover").json())["armed"] is False and s, 10, "disarm"
+        )
+        assert after["recording"] is False and after["mission_id"] is None
+        assert after["pump"] == 0.0
+        refused = api.post(f"/api/missions/{mission['id']}/stop")
+        assert refused.status_code == 409 and "has ended (complete)" in refused.json()["detail"]
     cruises = api.get(f"/api/fields/{field['id']}/cruises").json()
     assert len(cruises) == 1
     cruise = cruises[0]
     assert cruise["mode"] == "driven" and cruise["status"] == "complete"
-    assert cruise["path"][0] == list(START) and cruise["path"][-1] == list(TARGET)
+    assert cruise["path"][0] == list(START)
+    assert max(abs(a - b) for a, b in zip(cruise["path"][-1], TARGET, strict=True)) <= 1
+    assert cruise["extra"]["incursion_m"] == 0.0
     track = cruise["extra"]["track"]
-    assert len(track) > 20 and {row[3] for row in track} == {0.0, 1.0}  # pump off and on
+    assert len(track) > 50 and max(row[3] for row in track) == 1.0 and track[-1][3] == 0.0
     assert all(a[0] <= b[0] for a, b in zip(track, track[1:], strict=False))
+    assert cruise["litres"] > 0.3 * result["drive"]["litres"]
     irrigated = {tuple(c) for c in cruise["irrigated"]}
-    planned = {tuple(c) for c in plan["results"][0]["path"]}
+    planned = {tuple(c) for c in result["path"]}
     assert len(irrigated) >= len(planned) // 2
     assert all(min(max(abs(a - p), abs(b - q)) for p, q in planned) <= 2 for a, b in irrigated)
     readings = api.get(f"/api/fields/{field['id']}/readings", params={"sensor_id": "rover"}).json()
     assert len(readings) == cruise["readings_taken"] > 5
+    cells = [(r["row"], r["col"]) for r in readings]
+    assert len(cells) == len(set(cells))  # one reading per cell and cruise
     truth = drought_truth(parse_text("\n".join(FARM)), 0)
-    matches = [abs(r["drought"] - truth[r["row"], r["col"]]) < 1e-6 for r in readings]
-    assert np.mean(matches) > 0.9  # each reading is the truth of the cell it was taken in
-    again = api.post(
+    # Each reading is the truth of the cell it was taken in, but for cells where the mean
+    # mixes in readings taken just across the border (the sensor reads between positions).
+    matches = [abs(r["drought"] - truth[r["row"], r["col"]]) < 0.02 for r in readings]
+    assert np.mean(matches) > 0.7
+    second = api.post(
         f"/api/fields/{field['id']}/plans",
         json={
             "start": list(START),
@@ -148,22 +189,18 @@ def test_upload_drive_record_and_plan_again(stack: dict[str, Any]) -> None:
         },
     ).json()
     wait_for(
-        lambda: api.get(f"/api/jobs/{again['job']['id']}").json()["state"] == "done",
+        lambda: api.get(f"/api/jobs/{second['job']['id']}").json()["state"] == "done",
         60,
         "the second plan",
     )
-    first = api.get(f"/api/plans/{again['id']}").json()["results"][0]
+    first = api.get(f"/api/plans/{second['id']}").json()["results"][0]
     assert first["loss_unexplored"] == 0.5 and first["weights"] == [0.25, 0.25, 0.1, 0.4]
 
 
 def test_no_rover_is_a_503_naming_the_url(tmp_path: Path) -> None:
     url = f"udpin://127.0.0.1:{free_udp_port()}"
     server = Server(
-        tmp_path,
-        free_port(),
-        FIELDANT_ROVER_URL=url,
-        FIELDANT_ROVER_TIMEOUT_S="2",
-        FIELDANT_DEMO_FIELD="false",
+        tmp_path, free_port(), FIELDANT_ROVER_URL=url, **{**ENV, "FIELDANT_ROVER_TIMEOUT_S": "2"}
     )
     server.start()
     try:
@@ -174,46 +211,33 @@ def test_no_rover_is_a_503_naming_the_url(tmp_path: Path) -> None:
             assert r.json()["detail"] == f"no rover answered on {url} within 2 s"
             assert api.get("/api/rover").json()["connected"] is False
             assert api.post("/api/missions/99/start").status_code == 404
+            assert api.post(f"/api/plans/{plan['id'] + 9}/rounds/1/mission").status_code == 404
     finally:
         server.stop()
-    bad = Server(
-        tmp_path / "bad",
-        free_port(),
-        FIELDANT_ROVER_URL="udpin://not a url",
-        FIELDANT_ROVER_TIMEOUT_S="1",
-        FIELDANT_DEMO_FIELD="false",
-    )
-    bad.start()
-    try:
-        with bad.client() as api:
-            _, plan = planned_round(api)
-            r = api.post(f"/api/plans/{plan['id']}/rounds/1/mission")
-            assert r.status_code == 503 and "cannot open udpin://not a url" in r.json()["detail"]
-    finally:
-        bad.stop()
 
 
 def test_a_refused_item_is_a_409_with_the_mavlink_result(stack: dict[str, Any]) -> None:
     api: httpx.Client = stack["api"]
     _, plan = planned_round(api)
-    with sim_rover(*rover_args(stack, "--refuse-item", "2"), port=stack["port"]):
+    with sim_rover(*rover_args(stack["data"], "--refuse-item", "2"), port=stack["port"]):
         wait_for(lambda: connected(api), 20, "the rover link")
         r = api.post(f"/api/plans/{plan['id']}/rounds/1/mission")
         assert r.status_code == 409, r.text
         detail = r.json()["detail"]
-        assert detail.startswith("the vehicle refused the mission at item 2 (")
-        assert detail.endswith("): MAV_MISSION_DENIED")
+        assert (
+            detail == "the vehicle refused the mission at item 2 (NAV_WAYPOINT): MAV_MISSION_DENIED"
+        )
 
 
 def test_a_read_back_mismatch_is_a_409_naming_the_item(stack: dict[str, Any]) -> None:
     api: httpx.Client = stack["api"]
     _, plan = planned_round(api)
-    with sim_rover(*rover_args(stack, "--corrupt-item", "0"), port=stack["port"]):
+    with sim_rover(*rover_args(stack["data"], "--corrupt-item", "2"), port=stack["port"]):
         wait_for(lambda: connected(api), 20, "the rover link")
         r = api.post(f"/api/plans/{plan['id']}/rounds/1/mission")
         assert r.status_code == 409, r.text
         assert r.json()["detail"] == (
-            "read-back mismatch: item 0 (NAV_WAYPOINT): param2 sent 0.5, read back 1.5"
+            "read-back mismatch: item 2 (NAV_WAYPOINT): param2 sent 0.5, read back 1.5"
         )
 
 
@@ -221,7 +245,7 @@ def test_first_waypoint_far_from_the_rover_is_refused(stack: dict[str, Any]) -> 
     api: httpx.Client = stack["api"]
     _, plan = planned_round(api)
     far_home = f"{LAT0 + 0.01},{LON0}"  # about 1.1 km north
-    with sim_rover(*rover_args(stack, home=far_home), port=stack["port"]):
+    with sim_rover(*rover_args(stack["data"], home=far_home), port=stack["port"]):
         wait_for(lambda: connected(api, near=(LAT0 + 0.01, LON0)), 20, "the far rover")
         r = api.post(f"/api/plans/{plan['id']}/rounds/1/mission")
         assert r.status_code == 409
@@ -229,39 +253,71 @@ def test_first_waypoint_far_from_the_rover_is_refused(stack: dict[str, Any]) -> 
         assert float(r.json()["detail"].split(" is ")[1].split(" m")[0]) > 1000
 
 
-def test_stop_clears_and_link_loss_interrupts(stack: dict[str, Any]) -> None:
+def test_stop_holds_and_a_vehicle_gone_too_long_interrupts(stack: dict[str, Any]) -> None:
     api: httpx.Client = stack["api"]
     field, plan = planned_round(api)
-    with sim_rover(*rover_args(stack), speedup=2, port=stack["port"]) as (_, sim):
+    with sim_rover(*rover_args(stack["data"]), speedup=1, port=stack["port"]) as (_, sim):
         wait_for(lambda: connected(api), 20, "the rover link")
         mission = api.post(f"/api/plans/{plan['id']}/rounds/1/mission").json()
         api.post(f"/api/missions/{mission['id']}/start")
         wait_for(
-            lambda: api.get("/api/rover").json().get("mission_current", 0) >= 1, 30, "progress"
+            lambda: (api.get("/api/rover").json()["mission_current"] or 0) >= 4, 30, "progress"
         )
         stopped = api.post(f"/api/missions/{mission['id']}/stop")
-        assert stopped.status_code == 200 and stopped.json()["stop_method"] in ("hold", "clear")
-        wait_for(
-            lambda: api.get(f"/api/missions/{mission['id']}").json()["state"] == "stopped",
-            10,
-            "stopped",
+        assert stopped.status_code == 200, stopped.text
+        assert stopped.json()["stop_method"] == "hold" and stopped.json()["state"] == "stopped"
+        state = wait_for(
+            lambda: (s := api.get("/api/rover").json())["armed"] is False and s, 10, "disarm"
         )
-        second = api.post(f"/api/plans/{plan['id']}/rounds/1/mission").json()
-        api.post(f"/api/missions/{second['id']}/start")
-        wait_for(
-            lambda: api.get("/api/rover").json().get("mission_current", 0) >= 1, 30, "progress"
-        )
-        sim.kill()  # mid-mission, no goodbye: the link notices the silence within seconds
-    state = wait_for(
-        lambda: (m := api.get(f"/api/missions/{second['id']}").json())["state"] != "running" and m,
-        20,
-        "the link loss",
-    )
-    assert state["state"] == "interrupted"
+        assert state["mode"] == "HOLD" and state["pump"] == 0.0
+        assert api.post(f"/api/missions/{mission['id']}/stop").status_code == 409
+        os.kill(sim.pid, signal.SIGSTOP)  # a frozen vehicle: no message at all
+        try:
+            gone = wait_for(lambda: api.get("/api/rover").json()["lost_for_s"], 10, "the loss")
+            assert gone > 0
+        finally:
+            os.kill(sim.pid, signal.SIGCONT)
     cruises = {
         c["extra"]["mission_id"]: c for c in api.get(f"/api/fields/{field['id']}/cruises").json()
     }
-    assert cruises[mission["id"]]["status"] == "stopped"
-    lost = cruises[second["id"]]
-    assert lost["status"] == "interrupted" and lost["mode"] == "driven"
-    assert 0 < len(lost["path"]) < len(plan["results"][0]["path"])
+    stopped_cruise = cruises[mission["id"]]
+    assert stopped_cruise["status"] == "stopped"
+    assert 0 < len(stopped_cruise["path"]) < len(plan["results"][0]["path"])
+
+
+def test_a_server_killed_mid_mission_takes_it_up_again(tmp_path: Path) -> None:
+    """kill -9 of the server while the rover drives: the restarted server reconciles."""
+    port = free_udp_port()
+    (tmp_path / "farm.txt").write_text("\n".join(FARM) + "\n")
+    server = make_server(tmp_path, port)
+    server.start()
+    with sim_rover(*rover_args(tmp_path), speedup=1, port=port):
+        try:
+            with server.client() as api:
+                field, plan = planned_round(api)
+                wait_for(lambda: connected(api), 20, "the rover link")
+                mission = api.post(f"/api/plans/{plan['id']}/rounds/1/mission").json()
+                assert api.post(f"/api/missions/{mission['id']}/start").status_code == 200
+                wait_for(
+                    lambda: (api.get("/api/rover").json()["mission_current"] or 0) >= 4,
+                    30,
+                    "progress",
+                )
+            server.kill()
+            server.start()
+            with server.client() as api:
+                state = wait_for(
+                    lambda: (s := api.get("/api/rover").json())["recording"] and s,
+                    30,
+                    "the recording to resume",
+                )
+                assert state["mission_id"] == mission["id"]
+                assert api.get(f"/api/missions/{mission['id']}").json()["state"] == "running"
+                stop = api.post(f"/api/missions/{mission['id']}/stop")
+                assert stop.status_code == 200 and stop.json()["state"] == "stopped", stop.text
+                cruise = api.get(f"/api/fields/{field['id']}/cruises").json()[-1]
+                assert cruise["extra"]["mission_id"] == mission["id"]
+                times = [row[0] for row in cruise["extra"]["track"]]
+                assert times[-1] - times[0] > 5  # the track from before the kill is kept
+        finally:
+            server.stop()

@@ -1,0 +1,120 @@
+"""Missions: preview, upload (with read-back), start, stop, read, and mission files."""
+
+from __future__ import annotations
+
+from typing import Annotated, Literal
+
+from fastapi import APIRouter, Query, Request, Response
+
+from app.deps import SettingsDep, WriteAccess
+from app.models import Mission
+from app.rover import exports
+from app.schemas.mission import MissionPreview, MissionRead, MissionUploaded
+from app.services import driving, fields, missions
+
+router = APIRouter(tags=["missions"])
+
+
+def _factory(request: Request):  # type: ignore[no-untyped-def]
+    return request.app.state.session_factory
+
+
+@router.get("/plans/{plan_id}/rounds/{number}/mission/preview")
+async def preview_mission(
+    request: Request, settings: SettingsDep, plan_id: int, number: int
+) -> MissionPreview:
+    """What an upload would send and what the rover will do (nothing is sent)."""
+    _, built = await driving.build(
+        factory=_factory(request),
+        settings=settings,
+        link=request.app.state.rover,
+        plan_id=plan_id,
+        number=number,
+        cpu=request.app.state.cpu,
+    )
+    return MissionPreview.of(built)
+
+
+@router.post(
+    "/plans/{plan_id}/rounds/{number}/mission", status_code=201, dependencies=[WriteAccess]
+)
+async def upload_mission(
+    request: Request, settings: SettingsDep, plan_id: int, number: int
+) -> MissionUploaded:
+    """Build the round's mission, upload it, read it back, check the rover accepts it."""
+    mission, built = await driving.upload(
+        factory=_factory(request),
+        settings=settings,
+        link=request.app.state.rover,
+        plan_id=plan_id,
+        number=number,
+        cpu=request.app.state.cpu,
+    )
+    return MissionUploaded(
+        **MissionRead.model_validate(mission).model_dump(),
+        distance_m=built.forecast()["metres"],
+        seconds=built.forecast()["seconds"],
+        litres=built.forecast()["litres"],
+        verified=True,
+    )
+
+
+@router.get("/missions/{mission_id}", response_model=MissionRead)
+def read_mission(request: Request, mission_id: int) -> Mission:
+    with _factory(request)() as s:
+        return missions.get(session=s, mission_id=mission_id)
+
+
+@router.get("/fields/{field_id}/missions", response_model=list[MissionRead])
+def list_missions(request: Request, field_id: int) -> list[Mission]:
+    with _factory(request)() as s:
+        fields.get(session=s, field_id=field_id)
+        return list(missions.list_for_field(session=s, field_id=field_id))
+
+
+@router.post("/missions/{mission_id}/start", response_model=MissionRead, dependencies=[WriteAccess])
+async def start_mission(request: Request, mission_id: int) -> Mission:
+    """Arm the rover and start the mission once the rover confirms it is driving it."""
+    return await driving.start(
+        factory=_factory(request), link=request.app.state.rover, mission_id=mission_id
+    )
+
+
+@router.post("/missions/{mission_id}/stop", response_model=MissionRead, dependencies=[WriteAccess])
+async def stop_mission(request: Request, settings: SettingsDep, mission_id: int) -> Mission:
+    """Hold the rover, switch the pump off and record the cruise driven so far."""
+    return await driving.stop(
+        factory=_factory(request),
+        settings=settings,
+        link=request.app.state.rover,
+        mission_id=mission_id,
+    )
+
+
+@router.get("/plans/{plan_id}/rounds/{number}/export", response_class=Response)
+async def export_round(
+    request: Request,
+    settings: SettingsDep,
+    plan_id: int,
+    number: int,
+    format: Annotated[Literal["plan", "waypoints", "geojson", "kml"], Query()] = "plan",
+) -> Response:
+    """The round as a QGroundControl .plan, a .waypoints file, GeoJSON or KML."""
+    plan, built = await driving.build(
+        factory=_factory(request),
+        settings=settings,
+        link=None,
+        plan_id=plan_id,
+        number=number,
+        cpu=request.app.state.cpu,
+    )
+    with _factory(request)() as s:
+        name = f"{fields.get(session=s, field_id=plan.field_id).name} plan {plan_id} round {number}"
+    body = exports.render(format, built, name)
+    media, ext = exports.FORMATS[format]
+    filename = f"fieldant-plan{plan_id}-round{number}.{ext}"
+    return Response(
+        body,
+        media_type=media,
+        headers={"Content-Disposition": f'attachment; filename="{filename}"'},
+    )

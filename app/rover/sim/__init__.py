@@ -1,0 +1,72 @@
+"""``fieldant sim-rover``: a simulated PX4 rover on MAVLink over UDP.
+
+It behaves as the PX4 SITL Ackermann rover was measured to (docs/rover.md): the same
+kinematics and corner cutting (`planner.vehicle`), no start below 0.8 m/s, an orbit
+instead of a stop on NAV_DELAY, HOLD and MISSION modes, the pump on a servo output, the
+drought sensor as its own component, and PX4's refusals. It is fast (``--speedup``) and
+can be made faulty for tests. Where it cannot be PX4: it reports no EKF, no RC and no
+parameters, and its speed loop is a first-order ramp (PX4's overshoots by 15-30 %).
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import signal
+from collections.abc import Sequence
+
+from app.rover.sim.autopilot import Faults, SimRover
+from app.rover.sim.sensor import Truth, default_truth, truth_from_map
+
+__all__ = ["Faults", "SimRover", "main"]
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="fieldant sim-rover", description=__doc__.split("\n")[0])
+    parser.add_argument(
+        "--url",
+        default="udpout://127.0.0.1:14540",
+        help="MAVLink connection (default udpout://127.0.0.1:14540)",
+    )
+    parser.add_argument("--home", default="20.0586,110.3238", help="LAT,LON of home")
+    parser.add_argument("--heading", type=float, default=0.0, help="degrees the rover faces")
+    parser.add_argument("--speedup", type=float, default=1.0, help="sim clock / wall clock")
+    parser.add_argument("--refuse-item", type=int, help="refuse this item seq (DENIED)")
+    parser.add_argument(
+        "--corrupt-item",
+        type=int,
+        help="silently store this item seq with param2 changed (a faulty vehicle)",
+    )
+    parser.add_argument("--capacity", type=int, default=2000, help="mission items it holds")
+    parser.add_argument(
+        "--glitch-every", type=int, default=0, help="report every Nth position as NaN"
+    )
+    parser.add_argument("--no-sensor", action="store_true", help="carry no drought sensor")
+    parser.add_argument("--truth-map", help="field map whose drought truth the sensor reads")
+    parser.add_argument(
+        "--truth-georef",
+        default=None,
+        help="LAT,LON,CELL_SIZE,ROTATION of --truth-map (default: home, 1 m, 0)",
+    )
+    parser.add_argument("--truth-seed", type=int, default=0)
+    args = parser.parse_args(argv)
+    lat, lon = (float(x) for x in args.home.split(","))
+    truth: Truth = default_truth
+    if args.truth_map:
+        truth = truth_from_map(args.truth_map, args.truth_georef, (lat, lon), args.truth_seed)
+    logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
+    rover = SimRover(
+        args.url,
+        (lat, lon),
+        speedup=args.speedup,
+        faults=Faults(args.refuse_item, args.corrupt_item, args.capacity, args.glitch_every),
+        truth=truth,
+        sensor=not args.no_sensor,
+        heading_deg=args.heading,
+    )
+    signal.signal(signal.SIGTERM, lambda *_: rover.stop_event.set())
+    try:
+        rover.run()
+    except KeyboardInterrupt:
+        pass
+    return 0

@@ -1,0 +1,174 @@
+"""The vehicle side of a mission, as PX4's navigator and rover auto mode run it.
+
+Pure Python over `planner.vehicle` (no MAVLink here), so it is testable on its own:
+
+* DO items run at once when the mission reaches them; DO_CHANGE_SPEED sets the cruise
+  speed (from a standstill nothing below the vehicle's start speed moves it, as on SIH);
+  DO_SET_ACTUATOR sets the pump's actuator value.
+* A NAV_WAYPOINT is reached inside PX4's acceptance radius for the turn it starts; the
+  last one is approached to a stop, and the mission then ends in HOLD.
+* NAV_DELAY does not stop the rover: it keeps driving at the waypoint it was heading for
+  and orbits it until the delay is over (what PX4's rover does).
+* HOLD makes the rover drive back to where HOLD began and stand there (PX4's loiter):
+  a rover that brakes further than its acceptance radius circles back. MISSION again
+  drives on from the current item.
+* A mission with TAKEOFF, LAND or CONDITION_DELAY is stored but not valid (PX4's
+  feasibility check): it cannot be started.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+from app.rover import protocol as p
+from planner.vehicle import State, Vehicle, acceptance_radius, step
+
+INFEASIBLE = frozenset({p.NAV_TAKEOFF, p.NAV_LAND, p.CONDITION_DELAY})
+POSITION = frozenset({p.NAV_WAYPOINT})
+
+ToLocal = Callable[[float, float], tuple[float, float]]
+
+
+@dataclass
+class Executor:
+    """One vehicle and the mission it holds; `step` advances both."""
+
+    vehicle: Vehicle
+    to_local: ToLocal
+    state: State = field(default_factory=lambda: State(0.0, 0.0, 0.0))
+    items: list[dict[str, Any]] = field(default_factory=list)
+    current: int = 0
+    running: bool = False
+    finished: bool = False
+    cruise: float | None = None
+    pump: float | None = None
+    delay_left: float = 0.0
+    hold_point: tuple[float, float] | None = None
+    _leg_start: tuple[float, float] | None = None
+    _target: tuple[float, float] | None = None
+
+    @property
+    def valid(self) -> bool:
+        return bool(self.items) and not any(int(i["command"]) in INFEASIBLE for i in self.items)
+
+    def load(self, items: list[dict[str, Any]]) -> None:
+        self.items, self.current, self.finished = items, 0, False
+        self._leg_start = self._target = None
+        self.delay_left = 0.0
+
+    def start(self) -> bool:
+        """Mission mode: False (and nothing changes) when there is no valid mission."""
+        if not self.valid:
+            return False
+        if self.finished or self.current >= len(self.items):
+            self.current, self.finished = 0, False
+            self._leg_start = self._target = None
+        self.running = True
+        return True
+
+    def hold(self) -> None:
+        self.running = False
+        self.hold_point = (self.state.north, self.state.east)
+
+    def _position(self, item: dict[str, Any]) -> tuple[float, float]:
+        return self.to_local(item["x"] / 1e7, item["y"] / 1e7)
+
+    def _next_position(self, after: int) -> tuple[float, float] | None:
+        for item in self.items[after + 1 :]:
+            if int(item["command"]) in POSITION:
+                return self._position(item)
+        return None
+
+    def _run_do_items(self, events: list[tuple[str, int]]) -> None:
+        """Execute DO items at the current index until a position or delay item."""
+        while self.current < len(self.items):
+            item = self.items[self.current]
+            command = int(item["command"])
+            if command == p.DO_CHANGE_SPEED:
+                speed = item.get("param2")
+                if speed is not None and speed > 0:
+                    self.cruise = float(speed)
+            elif command == p.DO_SET_ACTUATOR:
+                value = item.get("param1")
+                if value is not None and math.isfinite(value):
+                    self.pump = float(value)
+            elif command == p.NAV_DELAY:
+                if self.delay_left <= 0:
+                    self.delay_left = max(float(item.get("param1") or 0.0), 0.0)
+                return
+            elif command in POSITION:
+                return
+            self.current += 1
+            events.append(("current", self.current))
+
+    def step(self, dt: float, armed: bool) -> list[tuple[str, int]]:
+        """Advance by ``dt`` seconds; returns events ("reached", seq), ("current", seq),
+        ("finished", seq)."""
+        events: list[tuple[str, int]] = []
+        s, v = self.state, self.vehicle
+        if self.running and armed:
+            self._run_do_items(events)
+        active = self.running and armed and self.current < len(self.items)
+        if not active:
+            self._loiter(dt, armed)
+            return events
+        item = self.items[self.current]
+        speed = self.cruise if self.cruise is not None else v.speed
+        if int(item["command"]) == p.NAV_DELAY:
+            # PX4's rover keeps heading for its last waypoint and orbits it.
+            self.delay_left -= dt
+            if self._target is not None:
+                step(
+                    v,
+                    s,
+                    target=self._target,
+                    leg_start=self._leg_start or self._target,
+                    target_speed=speed,
+                    dt=dt,
+                )
+            else:
+                step(v, s, target=None, leg_start=(s.north, s.east), target_speed=0.0, dt=dt)
+            if self.delay_left <= 0:
+                self.current += 1
+                events.append(("current", self.current))
+            return events
+        target = self._position(item)
+        if self._leg_start is None or self._target != target:
+            self._leg_start = self._target if self._target is not None else (s.north, s.east)
+            self._target = target
+        nxt = self._next_position(self.current)
+        dist = math.hypot(target[0] - s.north, target[1] - s.east)
+        if dist <= acceptance_radius(v, self._leg_start, target, nxt):
+            events.append(("reached", self.current))
+            self.current += 1
+            events.append(("current", self.current))
+            self._run_do_items(events)
+            if self._next_index() is None:
+                self.running, self.finished = False, True
+                self.hold_point = None  # "Mission finished, loitering" where it stops
+                events.append(("finished", self.current))
+            return events
+        if nxt is None:  # the last waypoint: brake to stop on it
+            speed = min(speed, math.sqrt(2 * v.decel * dist))
+        step(v, s, target=target, leg_start=self._leg_start, target_speed=speed, dt=dt)
+        return events
+
+    def _loiter(self, dt: float, armed: bool) -> None:
+        """Stand at the hold point, driving back to it if braking carried the rover past."""
+        s, v = self.state, self.vehicle
+        point = self.hold_point
+        dist = math.hypot(point[0] - s.north, point[1] - s.east) if point else 0.0
+        if not armed or point is None or dist <= v.nav_acc_rad:
+            step(v, s, target=None, leg_start=(s.north, s.east), target_speed=0.0, dt=dt)
+            return
+        speed = min(self.cruise or v.speed, math.sqrt(2 * v.decel * dist))
+        step(v, s, target=point, leg_start=point, target_speed=speed, dt=dt)
+
+    def _next_index(self) -> int | None:
+        for k in range(self.current, len(self.items)):
+            if int(self.items[k]["command"]) in POSITION | {p.NAV_DELAY}:
+                return k
+        return None

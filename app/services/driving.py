@@ -1,0 +1,156 @@
+"""Driving a mission: the steps between the database and the rover link, in order.
+
+Every check that needs no rover comes first (a missing plan is a 404, not a 503); the
+link's work runs in the link's own thread (`RoverLink.call`), database work in the
+server's thread pool, so neither waits on the other's loop.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from fastapi.concurrency import run_in_threadpool
+from sqlalchemy.orm import Session, sessionmaker
+
+from app.config import Settings
+from app.db import session_scope
+from app.errors import RoverUnavailable
+from app.models import Mission
+from app.models.mission import RUNNING, UPLOADED
+from app.rover.builder import BuiltMission
+from app.rover.link import RoverLink
+from app.services import missions, plans
+from app.work import CpuPool
+
+Factory = sessionmaker[Session]
+
+
+def require_link(link: RoverLink | None) -> RoverLink:
+    if link is None:
+        raise RoverUnavailable("no rover link is configured (set FIELDANT_ROVER_URL)")
+    return link
+
+
+async def _round_exists(factory: Factory, plan_id: int, number: int) -> None:
+    def check() -> None:
+        with factory() as s:
+            plans.round_result(plan=plans.get(session=s, plan_id=plan_id), number=number)
+
+    await run_in_threadpool(check)
+
+
+async def build(
+    *,
+    factory: Factory,
+    settings: Settings,
+    link: RoverLink | None,
+    plan_id: int,
+    number: int,
+    cpu: CpuPool | None = None,
+) -> tuple[Any, BuiltMission]:
+    """The round's mission for the rover as it stands (its parameters, its heading).
+
+    The routing runs in ``cpu`` (worker processes) when given: see `app.work`."""
+    await _round_exists(factory, plan_id, number)
+    state = link.snapshot() if link is not None else {}
+    vehicle = link.vehicle if link is not None else None
+
+    def make() -> tuple[Any, BuiltMission]:
+        with factory() as s:
+            return missions.build_for_round(
+                session=s,
+                settings=settings,
+                plan_id=plan_id,
+                number=number,
+                vehicle=vehicle,
+                heading_deg=state.get("heading") if state.get("connected") else None,
+                run=cpu.run if cpu is not None else None,
+            )
+
+    return await run_in_threadpool(make)
+
+
+async def upload(
+    *,
+    factory: Factory,
+    settings: Settings,
+    link: RoverLink | None,
+    plan_id: int,
+    number: int,
+    cpu: CpuPool | None = None,
+) -> tuple[Mission, BuiltMission]:
+    await _round_exists(factory, plan_id, number)
+    link = require_link(link)
+    plan, built = await build(
+        factory=factory, settings=settings, link=link, plan_id=plan_id, number=number, cpu=cpu
+    )
+    missions.check_start(built, link.snapshot(), settings.max_first_waypoint_m)
+    report = await link.call(link.upload(built.parts[0]))
+
+    def record() -> Mission:
+        with session_scope(factory) as s:
+            return missions.record_upload(
+                session=s,
+                plan=plan,
+                number=number,
+                built=built,
+                url=link.url,
+                seconds=report.seconds,
+            )
+
+    mission = await run_in_threadpool(record)
+    link.load(missions.active_of(mission))
+    return mission, built
+
+
+async def _mission(factory: Factory, mission_id: int, *states: str) -> Mission:
+    def read() -> Mission:
+        with factory() as s:
+            mission = missions.get(session=s, mission_id=mission_id)
+            if states:
+                missions.require_state(mission, *states)
+            return mission
+
+    return await run_in_threadpool(read)
+
+
+async def start(*, factory: Factory, link: RoverLink | None, mission_id: int) -> Mission:
+    """Arm the rover and start the uploaded mission; recorded as it drives."""
+    await _mission(factory, mission_id, UPLOADED)
+    link = require_link(link)
+    await link.call(link.start_mission(mission_id))
+
+    def mark() -> Mission:
+        with session_scope(factory) as s:
+            return missions.mark_running(session=s, mission_id=mission_id)
+
+    return await run_in_threadpool(mark)
+
+
+async def stop(
+    *, factory: Factory, settings: Settings, link: RoverLink | None, mission_id: int
+) -> Mission:
+    """Hold the rover and close the mission as stopped, with the cruise driven so far.
+
+    Works whatever the link remembers (a restarted server, say): if the link was not
+    recording this mission, the mission is closed here from its stored track.
+    """
+    await _mission(factory, mission_id, RUNNING)
+    link = require_link(link)
+    how = await link.call(link.stop_mission(mission_id))
+
+    def close() -> Mission:
+        with session_scope(factory) as s:
+            mission = missions.get(session=s, mission_id=mission_id)
+            if mission.state == RUNNING:
+                missions.store_cruise(
+                    session=s,
+                    settings=settings,
+                    mission_id=mission_id,
+                    status="stopped",
+                    reason="stopped by the operator",
+                )
+            mission.stop_method = how
+            return mission
+
+    return await run_in_threadpool(close)

@@ -1,0 +1,30 @@
+"""CPU-heavy request work in worker processes, so that it never holds the server's GIL.
+
+The rover link lives in a thread of the server process: Python work that a request does
+in the server's thread pool (routing a mission with the vehicle model, say) would take
+the interpreter lock from it and make MAVSDK drop the link's callbacks. Such work goes
+to this pool of processes instead (forked from the same fork server as the planning
+jobs), a few at a time.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from concurrent.futures import ProcessPoolExecutor
+from typing import Any, TypeVar
+
+from app.jobs.runner import _context
+
+T = TypeVar("T")
+
+
+class CpuPool:
+    def __init__(self, workers: int = 2) -> None:
+        self._pool = ProcessPoolExecutor(max_workers=workers, mp_context=_context())
+
+    def run(self, fn: Callable[..., T], *args: Any) -> T:
+        """Run ``fn(*args)`` in a worker process and wait for it (call from a thread)."""
+        return self._pool.submit(fn, *args).result()
+
+    def stop(self) -> None:
+        self._pool.shutdown(wait=False, cancel_futures=True)

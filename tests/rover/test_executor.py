@@ -1,0 +1,148 @@
+"""The simulator's mission executor behaves as PX4's rover was measured to (docs/rover.md)."""
+
+import math
+
+import numpy as np
+
+from app.rover import protocol as p
+from app.rover.sim.executor import Executor
+from planner.vehicle import State, Vehicle
+
+M_PER_DEG = 111_320.0
+
+
+def local(lat: float, lon: float) -> tuple[float, float]:
+    return lat * M_PER_DEG, lon * M_PER_DEG
+
+
+def item(seq: int, command: int, *params: float, north: float = 0.0, east: float = 0.0) -> dict:
+    values = list(params) + [math.nan] * (4 - len(params))
+    return {
+        "seq": seq,
+        "frame": 6 if command == p.NAV_WAYPOINT else 2,
+        "command": command,
+        "current": int(seq == 0),
+        "autocontinue": 1,
+        "param1": values[0],
+        "param2": values[1],
+        "param3": values[2],
+        "param4": values[3],
+        "x": round(north / M_PER_DEG * 1e7),
+        "y": round(east / M_PER_DEG * 1e7),
+        "z": 0.0,
+        "mission_type": 0,
+    }
+
+
+def wp(seq: int, north: float, east: float = 0.0) -> dict:
+    return item(seq, p.NAV_WAYPOINT, 0.0, 0.5, north=north, east=east)
+
+
+def run(ex: Executor, seconds: float, dt: float = 0.02) -> list[tuple[str, int, float, float]]:
+    log = []
+    for _ in range(int(seconds / dt)):
+        for kind, seq in ex.step(dt, armed=True):
+            log.append((kind, seq, ex.state.north, ex.state.east))
+    return log
+
+
+def executor(items: list[dict]) -> Executor:
+    ex = Executor(Vehicle(), local, State(0.0, 0.0, 0.0))
+    ex.load(items)
+    assert ex.start()
+    return ex
+
+
+def test_a_mission_is_driven_to_its_last_waypoint_and_ends() -> None:
+    ex = executor([item(0, p.DO_CHANGE_SPEED, 1, 1.0), wp(1, 0.0), wp(2, 8.0)])
+    events = run(ex, 20)
+    reached = [e for e in events if e[0] == "reached"]
+    assert [e[1] for e in reached] == [1, 2]
+    assert events[-1][0] == "finished" and ex.finished and not ex.running
+    assert abs(ex.state.north - 8.0) < 0.55 and ex.state.speed < 1e-3
+
+
+def test_below_its_start_speed_the_rover_does_not_move() -> None:
+    ex = executor([item(0, p.DO_CHANGE_SPEED, 1, 0.5), wp(1, 0.0), wp(2, 8.0)])
+    run(ex, 20)
+    assert ex.state.north == 0.0 and not ex.finished
+
+
+def test_nav_delay_does_not_stop_it_it_orbits_the_waypoint() -> None:
+    ex = executor(
+        [
+            item(0, p.DO_CHANGE_SPEED, 1, 1.0),
+            wp(1, 0.0),
+            wp(2, 6.0),
+            item(3, p.DO_CHANGE_SPEED, 1, 0.0),
+            item(4, p.NAV_DELAY, 8.0),
+            wp(5, 12.0),
+        ]
+    )
+    north, east, speed = [], [], []
+    for _ in range(int(30 / 0.02)):
+        ex.step(0.02, armed=True)
+        north.append(ex.state.north)
+        east.append(ex.state.east)
+        speed.append(ex.state.speed)
+        if ex.current == 5:
+            break
+    after_reach = np.array(speed[int(6 / 0.02) :])
+    assert after_reach.min() > 0.5  # never stood still
+    assert max(abs(np.array(east))) > 0.5  # it circled round the waypoint
+
+
+def test_hold_at_speed_circles_back_when_braking_overshoots() -> None:
+    # A rover that brakes gently (1 m/s2) overshoots its acceptance radius and returns.
+    ex = Executor(Vehicle(decel=0.8), local, State(0.0, 0.0, 0.0))
+    ex.load([item(0, p.DO_CHANGE_SPEED, 1, 1.0), wp(1, 0.0), wp(2, 30.0)])
+    assert ex.start()
+    run(ex, 8)
+    ex.hold()
+    engaged = ex.state.north
+    north = []
+    for _ in range(int(20 / 0.02)):
+        ex.step(0.02, armed=True)
+        north.append(ex.state.north)
+    assert max(north) > engaged + 0.5  # it braked past the hold point...
+    assert abs(north[-1] - engaged) <= 0.5 and ex.state.speed < 1e-3  # ...and came back
+
+
+def test_hold_brakes_to_a_standstill_and_mission_drives_on() -> None:
+    ex = executor([item(0, p.DO_CHANGE_SPEED, 1, 1.0), wp(1, 0.0), wp(2, 12.0)])
+    run(ex, 5)
+    ex.hold()
+    run(ex, 3)
+    held = ex.state.north
+    assert ex.state.speed == 0.0
+    run(ex, 3)
+    assert ex.state.north == held
+    assert ex.start()
+    run(ex, 15)
+    assert ex.finished
+
+
+def test_a_mission_px4_would_reject_is_stored_but_cannot_start() -> None:
+    ex = Executor(Vehicle(), local, State(0.0, 0.0, 0.0))
+    ex.load([item(0, p.NAV_TAKEOFF, north=0.0), wp(1, 5.0)])
+    assert not ex.valid and not ex.start()
+    ex.load([])
+    assert not ex.start()
+
+
+def test_do_set_actuator_sets_the_pump_between_legs() -> None:
+    ex = executor(
+        [
+            item(0, p.DO_CHANGE_SPEED, 1, 1.0),
+            wp(1, 0.0),
+            item(2, p.DO_SET_ACTUATOR, 0.5),
+            wp(3, 4.0),
+            item(4, p.DO_SET_ACTUATOR, -1.0),
+            wp(5, 8.0),
+        ]
+    )
+    seen = set()
+    for _ in range(int(20 / 0.02)):
+        ex.step(0.02, armed=True)
+        seen.add((round(ex.state.north), ex.pump))
+    assert (2, 0.5) in seen and (6, -1.0) in seen and ex.pump == -1.0

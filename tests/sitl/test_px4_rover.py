@@ -1,0 +1,241 @@
+"""The real PX4 rover drives the plan: PX4 SITL, `fieldant serve` and `fieldant sim-sensor`.
+
+Default plan and rover settings. PX4 starts facing north with its home on the field's
+start cell; the route leaves eastwards, so the mission begins with a turn manoeuvre.
+What a farmer would check: the rover drove the whole route and the mission completed,
+the pump ran where planned and about as much water came out as forecast, the track kept
+off water and obstacles, the sensor's readings are stored, and the next plan builds on it.
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import time
+from collections.abc import Iterator
+from typing import Any
+
+import httpx
+import numpy as np
+import pytest
+
+from planner import GeoReference, drought_truth, irrigated_mask, parse_text
+from planner.clearance import clearance_at
+from tests.e2e.conftest import ROOT, Server, free_port
+
+from .px4 import Px4, build_dir, px4
+
+pytestmark = [pytest.mark.sitl, pytest.mark.slow]
+
+FIELD = [
+    "~~..............",
+    "~~..........cc..",
+    "~~.....#....cc..",
+    "~~.....#.cc.....",
+    "~~.......cc.....",
+    "~~.....ccc......",
+    "~~.....ccc......",
+    "~~..............",
+    "~~..............",
+    "~~..............",
+    "~~..............",
+    "~~..............",
+    "~~..............",
+]
+START, TARGET = (6, 5), (1, 14)
+LAT0, LON0 = 20.0586, 110.3238
+INSTANCE = 3
+
+
+def wait_for(predicate, timeout: float, what: str, every: float = 0.2):  # type: ignore[no-untyped-def]
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        value = predicate()
+        if value:
+            return value
+        time.sleep(every)
+    pytest.fail(f"timed out after {timeout} s waiting for {what}")
+
+
+@pytest.fixture(scope="module")
+def sitl(tmp_path_factory: pytest.TempPathFactory) -> Iterator[dict[str, Any]]:
+    build_dir()  # skip early without a build
+    data = tmp_path_factory.mktemp("sitl")
+    (data / "field.txt").write_text("\n".join(FIELD) + "\n")
+    georef = GeoReference(LAT0, LON0, 1.0)
+    lat, lon = georef.cell_to_latlon([START[0]], [START[1]])
+    with (
+        px4(float(lat[0]), float(lon[0]), INSTANCE, data / "px4") as vehicle,
+        (data / "sensor.log").open("wb") as sensor_log,
+    ):
+        sensor = subprocess.Popen(
+            [
+                sys.executable,
+                "-m",
+                "app.cli",
+                "sim-sensor",
+                "--url",
+                f"udpin://127.0.0.1:{vehicle.payload_port}",
+                "--truth-map",
+                str(data / "field.txt"),
+                "--truth-georef",
+                f"{LAT0},{LON0},1,0",
+            ],
+            cwd=ROOT,
+            stdout=sensor_log,
+            stderr=subprocess.STDOUT,
+        )
+        server = Server(
+            data,
+            free_port(),
+            FIELDANT_ROVER_URL=f"udpin://127.0.0.1:{vehicle.api_port}",
+            FIELDANT_ROVER_TIMEOUT_S="30",
+            FIELDANT_DEMO_FIELD="false",
+            FIELDANT_LOG_LEVEL="info",
+        )
+        server.start()
+        try:
+            with server.client() as api:
+                yield {"api": api, "px4": vehicle, "data": data, "server": server}
+        finally:
+            server.stop()
+            sensor.terminate()
+            sensor.wait(timeout=10)
+
+
+def ready(api: httpx.Client) -> dict[str, Any] | None:
+    s = api.get("/api/rover").json()
+    known = ("home", "lat", "heading", "mode", "armed")
+    return s if s["connected"] and all(s[k] is not None for k in known) else None
+
+
+def test_px4_drives_the_default_plan_and_the_cruise_is_recorded(sitl: dict[str, Any]) -> None:
+    api: httpx.Client = sitl["api"]
+    vehicle: Px4 = sitl["px4"]
+    field = api.post(
+        "/api/fields", json={"name": "sitl", "grid": FIELD, "lat": LAT0, "lon": LON0}
+    ).json()
+    plan = api.post(
+        f"/api/fields/{field['id']}/plans", json={"start": list(START), "target": list(TARGET)}
+    ).json()
+    wait_for(
+        lambda: api.get(f"/api/jobs/{plan['job']['id']}").json()["state"] == "done", 120, "plan"
+    )
+    result = api.get(f"/api/plans/{plan['id']}").json()["results"][0]
+    state = wait_for(lambda: ready(api), 90, "PX4's link, GPS fix and home")
+    assert abs(state["heading"]) < 20 or abs(state["heading"] - 360) < 20  # SIH faces north
+    up = api.post(f"/api/plans/{plan['id']}/rounds/1/mission")
+    assert up.status_code == 201, up.text
+    mission = up.json()
+    assert mission["stops"], "the default pump cannot water this route on the move"
+    began = time.monotonic()
+    start = api.post(f"/api/missions/{mission['id']}/start")
+    assert start.status_code == 200, start.text + vehicle.log()[-2000:]
+    lost = []
+
+    def finished() -> dict[str, Any] | None:
+        s = api.get("/api/rover").json()
+        if not s["connected"]:
+            lost.append(time.monotonic())
+        m = api.get(f"/api/missions/{mission['id']}").json()
+        return m if m["state"] != "running" else None
+
+    done = wait_for(finished, 20 + 4 * mission["seconds"], "the mission to end", every=0.5)
+    driven_s = time.monotonic() - began
+    assert done["state"] == "complete", done
+    assert lost == []  # a healthy vehicle is never lost
+    cruise = next(
+        c
+        for c in api.get(f"/api/fields/{field['id']}/cruises").json()
+        if c["extra"]["mission_id"] == mission["id"]
+    )
+    grid = parse_text("\n".join(FIELD))
+    georef = GeoReference(LAT0, LON0, 1.0)
+    track = np.array(cruise["extra"]["track"])
+    r, c = georef.latlon_to_grid(track[:, 1], track[:, 2])
+    end = np.hypot(r[-1] - 0.5 - TARGET[0], c[-1] - 0.5 - TARGET[1])
+    deepest = max(-clearance_at(grid, r - 0.5, c - 0.5).min(), 0.0)
+    planned = irrigated_mask(grid.shape, np.array(result["path"]), 1) & grid.crop
+    watered = np.zeros(grid.shape, dtype=bool)
+    for a, b in cruise["irrigated"]:
+        watered[a, b] = True
+    readings = api.get(f"/api/fields/{field['id']}/readings", params={"sensor_id": "rover"}).json()
+    truth = drought_truth(grid, 0)
+    print(
+        f"\nPX4 SITL: {driven_s:.0f} s driven (forecast {mission['seconds']:.0f} s), "
+        f"{cruise['extra']['metres']:.1f} m (forecast {mission['distance_m']:.1f} m), "
+        f"{cruise['litres']:.2f} L recorded vs {mission['litres']:.2f} L forecast, "
+        f"{int((watered & planned).sum())}/{int(planned.sum())} planned crop cells watered, "
+        f"deepest {deepest:.2f} m into water/obstacles, end {end:.2f} m from the target, "
+        f"{len(readings)} cells read"
+    )
+    assert end < 1.0  # it drove the whole route
+    assert cruise["extra"]["metres"] > 0.8 * mission["distance_m"]
+    assert deepest < 0.5 and cruise["extra"]["incursion_m"] < 0.5
+    assert (watered & planned).sum() >= 0.8 * planned.sum()
+    assert cruise["litres"] == pytest.approx(mission["litres"], rel=0.3)
+    assert len(readings) >= 5
+    assert np.mean([abs(x["drought"] - truth[x["row"], x["col"]]) < 0.05 for x in readings]) > 0.7
+    after = wait_for(
+        lambda: (s := api.get("/api/rover").json())["armed"] is False and s, 20, "disarm"
+    )
+    assert after["pump"] == 0.0 and after["mode"] == "HOLD"
+    again = api.post(
+        f"/api/fields/{field['id']}/plans", json={"start": list(START), "target": list(TARGET)}
+    ).json()
+    wait_for(
+        lambda: api.get(f"/api/jobs/{again['job']['id']}").json()["state"] == "done", 120, "plan 2"
+    )
+    second = api.get(f"/api/plans/{again['id']}").json()["results"][0]
+    assert second["weights"] == [0.25, 0.25, 0.1, 0.4]  # it knows the field was driven
+    assert second["total_coverage"] >= (watered & grid.crop).sum() / grid.crop.sum() - 1e-9
+
+
+def test_px4_refusals_are_reported_in_its_own_words(sitl: dict[str, Any]) -> None:
+    """A mission PX4 stores but will not run, and a start without one."""
+    import asyncio
+    import math
+
+    from app.errors import Conflict
+    from app.rover.link import LinkHooks, RoverLink
+    from app.rover.protocol import (
+        FRAME_GLOBAL_RELATIVE_ALT_INT,
+        NAV_TAKEOFF,
+        NAV_WAYPOINT,
+        MissionItemSpec,
+    )
+
+    sitl["server"].stop()  # one ground station at a time on the API link
+    vehicle: Px4 = sitl["px4"]
+    link = RoverLink(
+        f"udpin://127.0.0.1:{vehicle.api_port}",
+        LinkHooks(save_samples=lambda *_: None, finish=lambda *_: None),
+        connect_timeout_s=30,
+    )
+    link.start()
+    try:
+        wait_for(lambda: link.snapshot()["home"] and link.snapshot()["lat"], 60, "home")
+        lat, lon = link.snapshot()["lat"], link.snapshot()["lon"]
+
+        def at(seq: int, command: int, north: float) -> MissionItemSpec:
+            return MissionItemSpec(
+                seq,
+                FRAME_GLOBAL_RELATIVE_ALT_INT,
+                command,
+                int(seq == 0),
+                1,
+                0.0,
+                0.5 if command == NAV_WAYPOINT else 0.0,
+                0.0,
+                math.nan,
+                round((lat + north / 111_320) * 1e7),
+                round(lon * 1e7),
+                0.0,
+            )
+
+        with pytest.raises(Conflict) as refused:
+            asyncio.run(link.call(link.upload([at(0, NAV_TAKEOFF, 0.0), at(1, NAV_WAYPOINT, 5.0)])))
+        assert refused.value.detail.startswith("the vehicle stored the mission but will not run it")
+    finally:
+        link.stop()
+        sitl["server"].start()
