@@ -357,6 +357,10 @@ class RoverLink:
             mission_current=int(f["seq"]), mission_total=int(f.get("total", 0)), mission_state=state
         )
         rec, active = self.recording, self.active
+        if rec is not None and not rec.started:
+            now = self._current["state"]
+            rec.started = now in (3, 4) or (now == 5 and rec.last_state in (2, 3, 4))
+            rec.last_state = now
         if state == "complete" and rec is not None and active is not None and not rec.advancing:
             if self._current["total"] == len(active.parts[rec.part]) and not self._finishing:
                 rec.advancing = True
@@ -559,7 +563,7 @@ class RoverLink:
                 )
             began = time.monotonic()
             # Record from the first moment: the start waypoint is reached at once.
-            self.recording = Recording(mission_id)
+            self.recording = Recording(mission_id, last_state=self._current.get("state", 0))
             self._finishing = False
             self._set(part=1, parts=len(self.active.parts))
             try:
@@ -568,7 +572,7 @@ class RoverLink:
                 await self.mission.start_mission()
                 deadline = time.monotonic() + self.confirm_timeout_s
                 while time.monotonic() < deadline:
-                    if self._get("mode") == "MISSION" and self._current.get("state") in (3, 4):
+                    if self.recording is not None and self.recording.started:
                         break
                     await asyncio.sleep(0.05)
                 else:
@@ -672,20 +676,23 @@ class RoverLink:
         return [*part[:k], here, *part[k + 1 :]]
 
     async def _finish(self, status: str, reason: str | None, *, disarm: bool = True) -> None:
+        """Close the recording: pump off and disarm, store the cruise, then say so.
+
+        The state shows the mission ended only once its cruise is stored, so a page that
+        sees it can load the cruise at once."""
         rec = self.recording
         if rec is None or self._finishing:
             return
         self._finishing = True
         try:
-            await self._flush()
-            self.recording = None
-            self._set(recording=False, holding=None, hold_left_s=None, part=None, parts=None)
             if status != "interrupted":
                 with contextlib.suppress(Exception):
                     await self._set_pump(self.pump.off_value)
                 if disarm:
                     with contextlib.suppress(Exception):
                         await self.action.disarm()
+            await self._flush()
+            self.recording = None
             try:
                 await self._loop.run_in_executor(
                     None, self.hooks.finish, rec.mission_id, status, reason
@@ -693,7 +700,14 @@ class RoverLink:
             except Exception:
                 log.exception("could not store the cruise of mission %s", rec.mission_id)
             self.active = None
-            self._set(mission_id=None)
+            self._set(
+                recording=False,
+                holding=None,
+                hold_left_s=None,
+                part=None,
+                parts=None,
+                mission_id=None,
+            )
         finally:
             self._finishing = False
 
@@ -727,7 +741,7 @@ class RoverLink:
         self._set(mission_id=mission.id)
         if not mission.running:
             return
-        rec = self.recording = Recording(mission.id, part=part)
+        rec = self.recording = Recording(mission.id, part=part, started=True)
         self._set(recording=True, part=part + 1, parts=len(mission.parts))
         if state == 5:  # the part ended while no one was watching: carry on from its stop
             rec.advancing = True

@@ -84,6 +84,10 @@ class Recording:
     part: int = 0
     pending: list[Sample] = field(default_factory=list)
     advancing: bool = False
+    #: the vehicle reported the mission active (or done after being not started): a
+    #: short first part can end before anyone looks.
+    started: bool = False
+    last_state: int = 0
 
 
 def real_position(lat: float, lon: float) -> bool:
