@@ -387,9 +387,11 @@ function showRover(s) {
     ["position", s.lat != null ? `${s.lat.toFixed(6)}, ${s.lon.toFixed(6)}` : "-"],
     ["heading", s.heading != null ? `${Math.round(s.heading)} deg` : "-"],
     ["armed", s.armed ? "yes" : "no"], ["mode", s.mode ?? "-"],
-    ["battery", s.battery != null ? `${Math.round(s.battery)} %` : "-"], ["pump", s.pump ? "on" : "off"],
-    ["mission", s.mission_id ? `#${s.mission_id}: item ${s.mission_current ?? 0} of ${s.mission_total ?? "?"}` : "none"],
+    ["battery", s.battery != null ? `${Math.round(s.battery)} %` : "-"],
+    ["pump", s.pump == null ? "-" : s.pump > 0 ? `on (${Math.round(100 * s.pump)} %)` : "off"],
+    ["mission", missionText(s)],
   ];
+  if (s.lost_for_s) items.push(["lost for", `${Math.round(s.lost_for_s)} s`]);
   dl.textContent = "";
   for (const [k, v] of items) {
     dl.append(Object.assign(document.createElement("dt"), { textContent: k }),
@@ -399,20 +401,43 @@ function showRover(s) {
     map.layers.rover = { ...toGrid(s.lat, s.lon), heading: s.heading };
     map.draw();
   }
-  $("mission-progress").max = s.mission_total || 1;
-  $("mission-progress").value = s.mission_id ? (s.mission_current || 0) : 0;
-  $("start-mission").disabled = !(state.mission && state.mission.state === "uploaded" && s.connected);
-  $("stop-mission").disabled = !(state.mission && s.recording);
-  if (state.wasRecording && !s.recording && state.field) {
-    setTimeout(() => { loadCruises(); loadReadings(); loadDrought(); refreshMission(); }, 500);
+  $("mission-progress").max = s.parts || 1;
+  $("mission-progress").value = s.recording ? (s.part || 0) : 0;
+  // The mission as the server has it: a fresh page (another tab, a tablet) learns it here.
+  if (s.mission_id && (!state.mission || state.mission.id !== s.mission_id)) {
+    refreshMission(s.mission_id).catch(() => {});
   }
+  const running = s.recording || (state.mission && state.mission.state === "running");
+  $("start-mission").disabled = !(state.mission && state.mission.state === "uploaded" && s.connected);
+  $("stop-mission").disabled = !running;
+  if (state.wasRecording && !s.recording && state.mission) awaitEnd(state.mission.id);
   state.wasRecording = s.recording;
 }
 
-async function refreshMission() {
-  if (!state.mission) return;
-  state.mission = await api(`/missions/${state.mission.id}`);
-  $("mission-state").textContent = `Mission #${state.mission.id}: ${state.mission.state}`;
+function missionText(s) {
+  if (!s.mission_id) return "none";
+  const part = s.parts ? `, part ${s.part ?? 0} of ${s.parts}` : "";
+  const hold = s.holding ? `, ${s.holding === "refill" ? "refilling" : "spraying standing"} ${Math.round(s.hold_left_s ?? 0)} s` : "";
+  return `#${s.mission_id}${s.recording ? " driving" : " uploaded"}${part}${hold}`;
+}
+
+async function refreshMission(id) {
+  state.mission = await api(`/missions/${id ?? state.mission.id}`);
+  const m = state.mission;
+  const why = m.reason ? ` (${m.reason})` : "";
+  $("mission-state").textContent = `Mission #${m.id}: ${m.state}${why}`;
+  return m;
+}
+
+async function awaitEnd(id) {
+  // The cruise is written when the vehicle says the mission ended: show it once it is.
+  for (let k = 0; k < 40; k++) {
+    const m = await refreshMission(id);
+    if (m.state !== "running") break;
+    await new Promise((r) => setTimeout(r, 250));
+  }
+  if (state.field) { loadCruises(); loadReadings(); loadDrought(); }
+  showRover(state.rover);
 }
 
 async function watchRover() {
@@ -432,7 +457,8 @@ $("upload-mission").addEventListener("click", async () => {
   const plan = state.plan;
   try {
     const p = await api(`/plans/${plan.id}/rounds/${state.round}/mission/preview`);
-    $("confirm-text").textContent = `Plan #${plan.id}, round ${state.round}: ${p.waypoints} waypoints (${p.count} mission items), ${p.distance_m.toFixed(0)} m, ${p.litres.toFixed(1)} litres.`;
+    const minutes = Math.max(1, Math.round(p.seconds / 60));
+    $("confirm-text").textContent = `Plan #${plan.id}, round ${state.round}: ${p.waypoints} waypoints (${p.count} mission items, ${p.stops} stops), ${p.distance_m.toFixed(0)} m, about ${minutes} min, ${p.litres.toFixed(1)} litres.`;
     const dialog = $("confirm-upload");
     dialog.returnValue = "";
     dialog.showModal();
@@ -467,8 +493,11 @@ $("start-mission").addEventListener("click", async () => {
 $("stop-mission").addEventListener("click", async () => {
   say($("rover-error"));
   try {
-    const m = await api(`/missions/${state.mission.id}/stop`, { method: "POST" });
+    const id = (state.mission && state.mission.id) || state.rover.mission_id;
+    const m = await api(`/missions/${id}/stop`, { method: "POST" });
+    state.mission = m;
     $("mission-state").textContent = `Mission #${m.id} stopped (${m.stop_method}).`;
+    if (state.field) { loadCruises(); loadReadings(); loadDrought(); }
   } catch (err) {
     say($("rover-error"), err);
   }
