@@ -213,71 +213,105 @@ def _clearances(
 
 
 _OFFSETS = (0.0, 0.5, 1.0, 1.5, 2.0, 3.0, 4.0)
+_WIDE_OFFSETS = (0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0)
+
+
+def _pose_along(
+    polyline: NDArray[np.float64], distance: float, *, backwards: bool
+) -> tuple[float, float, float]:
+    """The pose ``distance`` metres along ``polyline`` from its first point.
+
+    The heading is the rover's direction of travel: along the polyline, or, with
+    ``backwards`` (a polyline walked back from the turn), against it."""
+    seg = np.diff(polyline, axis=0)
+    lengths = np.hypot(seg[:, 0], seg[:, 1])
+    ends = np.cumsum(lengths)
+    k = min(int(np.searchsorted(ends, distance - 1e-9)), len(seg) - 1)
+    into = distance - (ends[k] - lengths[k])
+    unit = seg[k] / lengths[k]
+    at = polyline[k] + unit * into
+    heading = math.atan2(-unit[1], -unit[0]) if backwards else math.atan2(unit[1], unit[0])
+    return float(at[0]), float(at[1]), heading
+
+
+def _path_length(polyline: NDArray[np.float64]) -> float:
+    seg = np.diff(polyline, axis=0)
+    return float(np.hypot(seg[:, 0], seg[:, 1]).sum())
 
 
 def _manoeuvre(
     field: FieldGrid,
     at: NDArray[np.float64],
-    heading_in: float,
-    heading_out: float,
-    back_room: float,
-    ahead_room: float,
+    behind: NDArray[np.float64],
+    ahead: NDArray[np.float64],
     params: RouteParams,
     cell: float,
     through: bool,
+    offsets: tuple[float, ...] = _OFFSETS,
 ) -> tuple[list[NDArray[np.float64]], float, float] | None:
-    """A clear curve from the leg into ``at`` to the leg out of it.
+    """A clear curve from the route into ``at`` to the route out of it.
 
-    The curve may leave the incoming leg up to ``back_room`` metres before ``at`` and join
-    the outgoing one up to ``ahead_room`` after it; with ``through`` it passes ``at``
-    itself (the rover stops there) at any heading. Returns the curve's points and the
-    distances it used before and after ``at``, or None when no candidate stays clear.
+    ``behind`` is the route walked back from ``at`` and ``ahead`` the route on from it
+    (polylines starting at ``at``): the curve may leave the first and join the second
+    anywhere within them, at the ``offsets`` (metres of path). With ``through`` it passes
+    ``at`` itself (the rover stops there) at any heading. Returns the curve's points and
+    the path distances it used before and after ``at``, or None when no candidate stays
+    clear.
     """
     radius, margin = params.turn_radius, params.clearance
-    backs = [d for d in _OFFSETS if d <= back_room]
-    aheads = [d for d in _OFFSETS if d <= ahead_room]
+    back_room, ahead_room = _path_length(behind) - 0.3, _path_length(ahead) - 0.3
+    backs = [d for d in offsets if d <= max(back_room, 0.0)]
+    aheads = [d for d in offsets if d <= max(ahead_room, 0.0)]
     candidates: list[tuple[float, float, float, list[Curve]]] = []
-    for back in backs:
-        start = (
-            at[0] - back * math.cos(heading_in),
-            at[1] - back * math.sin(heading_in),
-            heading_in,
-        )
-        for ahead in aheads:
-            end = (
-                at[0] + ahead * math.cos(heading_out),
-                at[1] + ahead * math.sin(heading_out),
-                heading_out,
-            )
-            if not through:
+    starts = [_pose_along(behind, back, backwards=True) for back in backs]
+    ends = [_pose_along(ahead, fore, backwards=False) for fore in aheads]
+    if not through:
+        for back, start in zip(backs, starts, strict=True):
+            for fore, end in zip(aheads, ends, strict=True):
                 for curve in words(start, end, radius)[:4]:
-                    candidates.append((curve.length, back, ahead, [curve]))
-                continue
-            for k in range(16):
-                mid = (float(at[0]), float(at[1]), k * math.pi / 8)
-                for first in words(start, mid, radius)[:3]:
-                    for second in words(mid, end, radius)[:3]:
-                        total = first.length + second.length
-                        candidates.append((total, back, ahead, [first, second]))
-    # Shortest first; between equals, the one that leaves and rejoins the route latest.
+                    candidates.append((curve.length, back, fore, [curve]))
+    else:
+        mids = [(float(at[0]), float(at[1]), k * math.pi / 8) for k in range(16)]
+        into = [[words(start, mid, radius)[:3] for mid in mids] for start in starts]
+        out_of = [[words(mid, end, radius)[:3] for mid in mids] for end in ends]
+        for i, back in enumerate(backs):
+            for j, fore in enumerate(aheads):
+                for m in range(len(mids)):
+                    for first in into[i][m]:
+                        for second in out_of[j][m]:
+                            total = first.length + second.length
+                            candidates.append((total, back, fore, [first, second]))
     candidates.sort(key=lambda c: (round(c[0], 3), c[1] + c[2]))
     near = at if through else None
     own = float(clearance_at(field, *_to_cells(at[None, :], cell).T)[0]) if through else math.inf
     # The full clearance first; where the field is too tight for it, less (PX4 strays up
     # to about 0.6 m from such curves: the route's forecast track shows how close it gets).
+    # Both halves of a curve through ``at`` pair with many others: each curve is
+    # checked once, a candidate's clearance is the least of its curves'.
+    memo: dict[tuple[int, float], tuple[float, float]] = {}
+
+    def clear_of(curves: list[Curve], step: float) -> tuple[float, float]:
+        far = close = math.inf
+        for curve in curves:
+            got = memo.get((id(curve), step))
+            if got is None:
+                got = memo[(id(curve), step)] = _clearances(field, [curve], cell, near, step)
+            far, close = min(far, got[0]), min(close, got[1])
+        return far, close
+
     seen: list[tuple[float, float]] = []
     for level, need in enumerate(
         sorted({margin, min(margin, 0.5), min(margin, 0.3)}, reverse=True)
     ):
-        for k, (_length, back, ahead, curves) in enumerate(candidates):
+        for k, (_length, back, fore, curves) in enumerate(candidates):
             if level == 0:
                 # A coarse look first: most candidates fail it, and it is cheap.
-                far, close = _clearances(field, curves, cell, near, step=0.5)
+                far, close = clear_of(curves, 0.5)
                 lowest = min(margin, 0.3)
                 if far < lowest - 0.1 or close < min(lowest, max(own - 0.1, 0.05)) - 0.1:
                     seen.append((far, close))
                     continue
-                seen.append(_clearances(field, curves, cell, near))
+                seen.append(clear_of(curves, 0.1))
             elif k >= len(seen):
                 break
             far, close = seen[k]
@@ -286,7 +320,7 @@ def _manoeuvre(
                 for curve in curves:
                     corners = list(curve.polygon())
                     points.extend(corners[1:] if points else corners)
-                return points, back, ahead
+                return points, back, fore
     return None
 
 
@@ -325,63 +359,110 @@ def plan_route(
             return
         out.append(vx)
 
-    def room_behind(at: NDArray[np.float64]) -> float:
-        """How far back along the incoming leg a curve may leave it."""
-        k = len(out) - 1
-        while k > 0 and out[k].kind == WAYPOINT and _turn(out[k - 1].at, out[k].at, at) < 1e-6:
+    def refill(vx: _Vertex) -> bool:
+        return vx.kind == STOP and vx.hold_flow == 0.0
+
+    def behind(at: NDArray[np.float64], wide: bool, over_stops: bool) -> NDArray[np.float64]:
+        """The route walked back from ``at``: its straight leg, or (``wide``) up to the
+        last stop, which a curve must not cut out (``over_stops``: the last refill)."""
+        pts, k = [at], len(out) - 1
+        while k >= 0:
+            pts.append(out[k].at)
+            if k == 0 or refill(out[k]) or (out[k].kind == STOP and not over_stops):
+                break
+            if not wide and (
+                out[k].kind != WAYPOINT or _turn(out[k - 1].at, out[k].at, pts[-2]) > 1e-6
+            ):
+                break
             k -= 1
-        return float(np.hypot(*(at - out[k].at))) - 0.3
+        return np.array(pts)
 
-    def room_ahead(k: int, over_stops: bool = False) -> tuple[float, int]:
-        """How far along the outgoing leg a curve may rejoin it, and its last vertex.
-
-        ``over_stops`` lets it pass stops on the way (at the start: their water is lost,
-        which the forecast then shows, rather than no way to set off at all)."""
-        j = k + 1
-        while (
-            j < len(vs) - 1
-            and (vs[j].kind == WAYPOINT or over_stops)
-            and _turn(vs[k].at, vs[j].at, vs[j + 1].at) < 1e-6
-        ):
+    def ahead(k: int, wide: bool, over_stops: bool) -> NDArray[np.float64]:
+        """The route on from vertex ``k``: its straight leg, or (``wide``) up to the next
+        stop (``over_stops``: the next refill; their water is lost, which the forecast
+        shows, rather than no way to turn at all)."""
+        pts, j = [vs[k].at], k + 1
+        while j < len(vs):
+            pts.append(vs[j].at)
+            if j == len(vs) - 1 or refill(vs[j]):
+                break
+            if vs[j].kind == STOP and not over_stops:
+                break
+            if not wide and _turn(vs[k].at, vs[j].at, vs[j + 1].at) > 1e-6:
+                break
             j += 1
-        return float(np.hypot(*(vs[j].at - vs[k].at))) - 0.3, j
+        return np.array(pts)
 
-    def turn_at(k: int, heading_in: float, through: bool, over_stops: bool = False) -> int:
-        """Replace the corner at vertex ``k`` by a curve; returns the next vertex to take."""
+    def turn_at(
+        k: int, through: bool, *, facing: float | None = None, over_stops: bool = False
+    ) -> int:
+        """Replace the corner at vertex ``k`` by a curve; returns the next vertex to take.
+
+        Curves that leave and rejoin the straight legs around the corner come first;
+        where none is clear (a spur into a tight corner, say), the curve may cut the
+        route's nearby corners, up to the stops around it, and their cells stay dry (the
+        forecast shows which); a spray stop in a corner too tight to turn in is passed by.
+        ``facing`` is the rover's heading at the start."""
         vx = vs[k]
-        ahead_room, last = room_ahead(k, over_stops)
-        found = _manoeuvre(
-            field,
-            vx.at,
-            heading_in,
-            _bearing(vx.at, vs[k + 1].at),
-            max(room_behind(vx.at), 0.0),
-            max(ahead_room, 0.0),
-            rp,
-            cell,
-            through,
-        )
+        found = None
+        # The straight legs first, then wider; last, past spray stops (this one too when
+        # it is a spray stop: its water is lost).
+        tries = [(False, through, over_stops), (True, through, over_stops)]
+        if through and vx.hold_flow > 0:
+            tries.append((True, False, True))
+        elif not over_stops:
+            tries.append((True, through, True))
+        for wide, through, past_stops in tries:
+            if facing is not None:
+                back_line = np.array(
+                    [vx.at, vx.at - 0.01 * np.array([math.cos(facing), math.sin(facing)])]
+                )
+            else:
+                back_line = behind(vx.at, wide, past_stops)
+            found = _manoeuvre(
+                field,
+                vx.at,
+                back_line,
+                ahead(k, wide, past_stops),
+                rp,
+                cell,
+                through,
+                _WIDE_OFFSETS if wide else _OFFSETS,
+            )
+            if found is not None:
+                break
         if found is None:
             raise TurnError(
                 f"the rover cannot turn at {where(vx.at)}: no curve of {rp.turn_radius:g} m "
                 "radius stays clear of obstacles, water and the field edge",
                 (round(-vx.at[0] / cell), round(vx.at[1] / cell)),
             )
-        points, back, ahead = found
-        while len(out) > 1 and float(np.hypot(*(vx.at - out[-1].at))) < back - 1e-6:
+        points, back, fore = found
+        # Walk back over the route the curve replaces: the water of its legs, the
+        # vertices it passes by.
+        replaced, walked, here, flow = 0.0, 0.0, vx.at, vx.flow
+        while len(out) > 1 or walked == 0.0:
+            leg = float(np.hypot(*(here - out[-1].at)))
+            replaced += flow * min(leg, max(back - walked, 0.0))
+            walked += leg
+            if walked >= back - 1e-6 or len(out) == 1:
+                break
+            here, flow = out[-1].at, out[-1].flow
             out.pop()
         # The pump is off while turning: a stop on the turn sprays, standing, what the
-        # replaced leg would have sprayed on the move (flow x time at full flow).
-        leg = float(np.hypot(*(vx.at - out[-1].at))) if out else 0.0
-        extra = vx.flow * leg / v.speed if vx.hold_flow > 0 else 0.0
-        for p in points:
+        # replaced legs would have sprayed on the move.
+        extra = replaced / v.speed if vx.hold_flow > 0 else 0.0
+        for i, p in enumerate(points):
             if through and np.allclose(p, vx.at, atol=1e-6):
                 emit(_Vertex(p, 0.0, vx.hold + extra, vx.hold_flow, STOP))
             else:
-                emit(_Vertex(p, 0.0, 0.0, 0.0, MANOEUVRE))
-        # Vertices the curve rejoined beyond are consumed; their flow carries on.
-        nxt = k + 1
-        while nxt < last and float(np.hypot(*(vs[nxt].at - vx.at))) <= ahead + 1e-6:
+                # The leg into the curve's start keeps the flow of the leg it lies on.
+                emit(_Vertex(p, flow if i == 0 else 0.0, 0.0, 0.0, MANOEUVRE))
+        nxt, walked = k + 1, 0.0
+        while nxt < len(vs) - 1:
+            walked += float(np.hypot(*(vs[nxt].at - vs[nxt - 1].at)))
+            if walked > fore + 1e-6:
+                break
             nxt += 1
         return nxt
 
@@ -391,7 +472,7 @@ def plan_route(
         off = abs((_bearing(vs[0].at, vs[1].at) - heading + math.pi) % (2 * math.pi) - math.pi)
         if math.degrees(off) > rp.start_turn:
             try:
-                k = turn_at(0, heading, through=False, over_stops=True)
+                k = turn_at(0, through=False, facing=heading, over_stops=True)
             except NoPathError:
                 raise NoPathError(
                     f"the rover faces {math.degrees(heading) % 360:.0f} deg at {where(vs[0].at)} "
@@ -402,7 +483,7 @@ def plan_route(
     while k < len(vs):
         vx = vs[k]
         if k < len(vs) - 1 and _turn(out[-1].at, vx.at, vs[k + 1].at) > rp.sharp_turn:
-            k = turn_at(k, _bearing(out[-1].at, vx.at), through=vx.kind == STOP)
+            k = turn_at(k, through=vx.kind == STOP)
             continue
         emit(vx)
         k += 1

@@ -1,10 +1,12 @@
 """Routes a PX4 rover can drive: waypoints, stops, turn manoeuvres, checked by the model."""
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
 
+import planner
 from planner import IrrigationParams, NoPathError, irrigation_plan, parse_text
 from planner.clearance import clearance_at, room_to_turn
 from planner.route import MANOEUVRE, STOP, WAYPOINT, plan_route
@@ -67,6 +69,26 @@ def test_a_rover_facing_away_turns_round_first_when_there_is_room() -> None:
     assert route.track.completed
 
 
+def test_a_spur_with_no_room_to_turn_is_cut_short_and_its_cells_stay_dry() -> None:
+    # A dead-end lane one cell wide off the row the route follows: the colony's path
+    # goes up it and back, which no curve of 1.5 m radius can drive.
+    field = parse_text(
+        "\n".join(["c" * 14] * 4 + ["cccccc###ccccc"] + ["cccccc#c#ccccc"] * 2 + ["c" * 14] * 4)
+    )
+    lane = [(7, 7), (6, 7), (5, 7), (6, 7), (7, 7)]
+    cells = [(8, c) for c in range(1, 7)] + lane + [(8, c) for c in range(8, 13)]
+    dry = np.full(field.shape, 0.3)  # with a large pump: the rover sprays on the move
+    plan = irrigation_plan(field, np.array(cells), dry, IrrigationParams(pump_l_per_s=2.0))
+    assert (plan.dwell[1:] == 0).all()
+    route = plan_route(field, plan)
+    assert route.incursion == 0.0 and route.track.completed
+    assert (route.kind == MANOEUVRE).any()
+    assert route.track_cells[:, 0].min() > 7.4  # it never enters the lane
+    wet = route.sprayed(field.shape, 0)
+    # The pump is off on the manoeuvre that cuts the lane's mouth (cells 6 to 8).
+    assert not wet[5:8, 7].any() and wet[8, 2:5].all() and wet[8, 9:12].all()
+
+
 def test_no_room_to_turn_is_an_error_that_names_the_cell() -> None:
     lane = parse_text("#####\n.....\n#####")
     plan = straight_plan(lane, [(1, c) for c in range(0, 5)])
@@ -82,3 +104,26 @@ def test_room_to_turn_needs_a_circle_on_drivable_ground() -> None:
     # A 1.75 m circle through the corner cell's centre leaves the field or wets a wheel.
     assert room_to_turn(field, cells, 1.75).tolist() == [False, True, True]
     assert room_to_turn(field, cells, 3.5).tolist() == [False, False, False]
+
+
+def test_the_bundled_farm_is_drivable_with_default_settings() -> None:
+    from planner import PlanParams, load_map, plan
+    from planner.vehicle import Vehicle
+
+    farm = load_map(Path(planner.__file__).parent / "maps" / "farm.txt")
+    # Seed 1's rounds once had a turn in a one-cell gap and a spur into a dead end.
+    result = plan(
+        farm,
+        farm.start,
+        farm.target,
+        params=PlanParams(),
+        seed=1,
+        rounds=2,
+        vehicle=Vehicle(speed=1.0),
+    )
+    for r in result.rounds:
+        assert r.route is not None, r.route_error
+        assert r.route.incursion == 0.0 and r.route.track.completed
+        # Water is lost only on the manoeuvres (pump off) and stops a turn passes by.
+        planned = r.irrigation.total_litres
+        assert 0.9 * planned < r.route.litres(0.2) < 1.02 * planned
