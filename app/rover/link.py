@@ -269,9 +269,14 @@ class RoverLink:
     async def _watch_connection(self) -> None:
         async for connected in self._system.is_connected_state():
             if connected:
+                if self._lost_at is not None:
+                    gone = time.monotonic() - self._lost_at
+                    log.warning("rover link: vehicle found again after %.1f s", gone)
                 self._lost_at = None
                 self._set(connected=True, lost_for_s=None)
             else:  # what we knew of the vehicle is stale now
+                if self._lost_at is None and self._get("connected"):
+                    log.warning("rover link: vehicle lost (no heartbeat)")
                 self._lost_at = self._lost_at or time.monotonic()
                 self._set(connected=False, lat=None, lon=None, home=None, heading=None)
 
@@ -499,7 +504,16 @@ class RoverLink:
         self._last_requested = self._last_ack = None
         began = time.monotonic()
         try:
-            await self.mission.upload_mission(raw)
+            for attempt in range(50):
+                try:
+                    await self.mission.upload_mission(raw)
+                    break
+                except MissionRawError as exc:
+                    # MAVSDK learns that the vehicle speaks MISSION_INT from its
+                    # AUTOPILOT_VERSION, a moment after it first appears.
+                    if exc.result.name != "INT_MESSAGES_NOT_SUPPORTED" or attempt == 49:
+                        raise
+                    await asyncio.sleep(0.1)
         except MissionRawError as exc:
             if exc.result.name == "TIMEOUT":
                 raise RoverUnavailable(

@@ -60,6 +60,18 @@ def ground_station(port: int, timeout: float = 15.0) -> Iterator[Any]:
     assert int(gcs.add_any_connection(f"udpin://127.0.0.1:{port}")) == 0
     system = gcs.first_autopilot(timeout)
     assert system is not None, "the simulated rover did not appear"
+    # Uploads need the vehicle's capabilities (MISSION_INT), which MAVSDK learns from
+    # AUTOPILOT_VERSION a moment after discovery; before that it refuses them.
+    from mavsdk.plugins.info import Info, InfoError
+
+    info, deadline = Info(system), time.monotonic() + timeout
+    while True:
+        try:
+            info.get_version()
+            break
+        except InfoError:
+            assert time.monotonic() < deadline, "the simulated rover sent no AUTOPILOT_VERSION"
+            time.sleep(0.05)
     try:
         yield system
     finally:

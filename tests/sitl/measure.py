@@ -1,0 +1,244 @@
+"""Drive a field's default plan with PX4 SITL and print what a farmer would check.
+
+Not a test: the measurement behind the rover's closing notes and ``docs/rover.md``. One
+run starts its own PX4 (home on the field's start cell), ``fieldant sim-sensor`` and
+``fieldant serve``, plans with default settings, uploads, starts, waits for the end and
+prints one table row; ``--readers N`` keeps N clients reading the API meanwhile::
+
+    PX4_SITL_BUILD=../shared/px4-sitl python -m tests.sitl.measure --field sitl
+    PX4_SITL_BUILD=../shared/px4-sitl python -m tests.sitl.measure --field farm --readers 20
+
+Fields: ``farm`` (the bundled 40 x 40 map, turned 180 degrees so that the rover, which
+PX4 starts facing north, faces into the field), ``sitl`` (the SITL test's field) and
+``orchard`` (the farm's south-west quarter: a road, a pond edge, scattered trees).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from pathlib import Path
+from typing import Any
+
+import httpx
+import numpy as np
+
+from planner import GeoReference, irrigated_mask, load_map, parse_text
+from planner.clearance import clearance_at
+from tests.e2e.conftest import ROOT, Server, free_port
+from tests.sitl import test_px4_rover as sitl_test
+from tests.sitl.px4 import px4
+
+LAT0, LON0 = 20.0586, 110.3238
+
+
+def fields() -> dict[str, tuple[list[str], tuple[int, int], tuple[int, int], float]]:
+    farm = load_map(ROOT / "planner" / "maps" / "farm.txt")
+    assert farm.start is not None and farm.target is not None
+    text = (ROOT / "planner" / "maps" / "farm.txt").read_text().splitlines()
+    rows = [line.replace("S", "c").replace("T", "c") for line in text]
+    orchard = [row[:25] for row in rows[20:40]]
+    return {
+        "farm": (rows, farm.start, farm.target, 180.0),
+        "sitl": (sitl_test.FIELD, sitl_test.START, sitl_test.TARGET, 0.0),
+        "orchard": (orchard, (1, 5), (18, 20), 180.0),
+    }
+
+
+class Readers:
+    """N clients reading the API in a loop (the dashboard's reads), counting failures."""
+
+    def __init__(self, url: str, field_id: int, n: int) -> None:
+        self.url, self.field_id, self.n = url, field_id, n
+        self.stop = threading.Event()
+        self.ok = self.failed = 0
+        self.latencies: list[float] = []
+        self.threads = [threading.Thread(target=self._run, daemon=True) for _ in range(n)]
+
+    def _run(self) -> None:
+        paths = [
+            "/api/rover",
+            f"/api/fields/{self.field_id}",
+            f"/api/fields/{self.field_id}/plans",
+            f"/api/fields/{self.field_id}/readings",
+            f"/api/fields/{self.field_id}/cruises",
+            "/api/missions",
+        ]
+        with httpx.Client(base_url=self.url, timeout=30) as c:
+            k = 0
+            while not self.stop.is_set():
+                began = time.monotonic()
+                try:
+                    ok = c.get(paths[k % len(paths)]).status_code < 500
+                except httpx.HTTPError:
+                    ok = False
+                self.latencies.append(time.monotonic() - began)
+                self.ok, self.failed = self.ok + ok, self.failed + (not ok)
+                k += 1
+
+    def __enter__(self) -> Readers:
+        for t in self.threads:
+            t.start()
+        return self
+
+    def __exit__(self, *_: object) -> None:
+        self.stop.set()
+        for t in self.threads:
+            t.join(timeout=40)
+
+
+def run(name: str, readers: int, instance: int, work: Path) -> dict[str, Any]:
+    grid_rows, start, target, rotation = fields()[name]
+    georef = GeoReference(LAT0, LON0, 1.0, rotation)
+    lat, lon = georef.cell_to_latlon([start[0]], [start[1]])
+    (work / "field.txt").write_text("\n".join(grid_rows) + "\n")
+    with (
+        px4(float(lat[0]), float(lon[0]), instance, work / "px4") as vehicle,
+        (work / "sensor.log").open("wb") as sensor_log,
+    ):
+        sensor = subprocess.Popen(
+            [
+                sys.executable,
+                "-m",
+                "app.cli",
+                "sim-sensor",
+                "--url",
+                f"udpin://127.0.0.1:{vehicle.payload_port}",
+                "--truth-map",
+                str(work / "field.txt"),
+                "--truth-georef",
+                f"{LAT0},{LON0},1,{rotation:g}",
+            ],
+            cwd=ROOT,
+            stdout=sensor_log,
+            stderr=subprocess.STDOUT,
+        )
+        server = Server(
+            work,
+            free_port(),
+            FIELDANT_ROVER_URL=f"udpin://127.0.0.1:{vehicle.api_port}",
+            FIELDANT_ROVER_TIMEOUT_S="30",
+            FIELDANT_DEMO_FIELD="false",
+            FIELDANT_LOG_LEVEL="info",
+        )
+        server.start()
+        try:
+            with server.client() as api:
+                return _drive(api, server, name, grid_rows, start, target, georef, readers)
+        finally:
+            server.stop()
+            sensor.terminate()
+            sensor.wait(timeout=10)
+
+
+def _wait(predicate: Any, timeout: float, what: str, every: float = 0.5) -> Any:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        value = predicate()
+        if value:
+            return value
+        time.sleep(every)
+    raise SystemExit(f"timed out after {timeout:.0f} s waiting for {what}")
+
+
+def _drive(
+    api: httpx.Client,
+    server: Server,
+    name: str,
+    grid_rows: list[str],
+    start: tuple[int, int],
+    target: tuple[int, int],
+    georef: GeoReference,
+    readers: int,
+) -> dict[str, Any]:
+    field = api.post(
+        "/api/fields",
+        json={
+            "name": name,
+            "grid": grid_rows,
+            "lat": georef.lat,
+            "lon": georef.lon,
+            "rotation": georef.rotation,
+        },
+    ).json()
+    planned_at = time.monotonic()
+    plan = api.post(
+        f"/api/fields/{field['id']}/plans", json={"start": list(start), "target": list(target)}
+    ).json()
+    _wait(lambda: api.get(f"/api/jobs/{plan['job']['id']}").json()["state"] == "done", 600, "plan")
+    plan_s = time.monotonic() - planned_at
+    result = api.get(f"/api/plans/{plan['id']}").json()["results"][0]
+    _wait(lambda: sitl_test.ready(api), 120, "PX4's link, GPS fix and home")
+    up = api.post(f"/api/plans/{plan['id']}/rounds/1/mission")
+    if up.status_code != 201:
+        raise SystemExit(f"upload refused: {up.status_code} {up.text}")
+    mission = up.json()
+    lost: list[float] = []
+    with Readers(server.url, field["id"], readers) as crowd:
+        began = time.monotonic()
+        started = api.post(f"/api/missions/{mission['id']}/start")
+        if started.status_code != 200:
+            raise SystemExit(f"start refused: {started.text}")
+
+        def finished() -> dict[str, Any] | None:
+            if not api.get("/api/rover").json()["connected"]:
+                lost.append(time.monotonic())
+            m = api.get(f"/api/missions/{mission['id']}").json()
+            return m if m["state"] != "running" else None
+
+        done = _wait(finished, 120 + 3 * mission["seconds"], "the mission to end")
+        driven_s = time.monotonic() - began
+    cruise = next(
+        c
+        for c in api.get(f"/api/fields/{field['id']}/cruises").json()
+        if c["extra"]["mission_id"] == mission["id"]
+    )
+    grid = parse_text("\n".join(grid_rows))
+    track = np.array(cruise["extra"]["track"])
+    r, c = georef.latlon_to_grid(track[:, 1], track[:, 2])
+    planned = irrigated_mask(grid.shape, np.array(result["path"]), 1) & grid.crop
+    watered = np.zeros(grid.shape, dtype=bool)
+    for a, b in cruise["irrigated"]:
+        watered[a, b] = True
+    lat_sorted = sorted(crowd.latencies)
+    log = server.log.read_text(errors="replace")
+    return {
+        "field": f"{name} {grid.shape[0]}x{grid.shape[1]}",
+        "state": done["state"],
+        "plan_s": round(plan_s, 1),
+        "driven_s": round(driven_s),
+        "forecast_s": round(mission["seconds"]),
+        "metres": round(cruise["extra"]["metres"], 1),
+        "forecast_m": round(mission["distance_m"], 1),
+        "litres": round(cruise["litres"], 1),
+        "forecast_l": round(mission["litres"], 1),
+        "watered": f"{int((watered & planned).sum())}/{int(planned.sum())}",
+        "deepest_m": round(max(-clearance_at(grid, r - 0.5, c - 0.5).min(), 0.0), 2),
+        "end_m": round(float(np.hypot(r[-1] - 0.5 - target[0], c[-1] - 0.5 - target[1])), 2),
+        "link_lost_polls": len(lost),
+        "lost_in_log": log.count("vehicle lost"),
+        "readers": readers,
+        "reads_ok": crowd.ok,
+        "reads_failed": crowd.failed,
+        "read_p50_s": round(lat_sorted[len(lat_sorted) // 2], 3) if lat_sorted else None,
+        "read_p99_s": round(lat_sorted[int(len(lat_sorted) * 0.99)], 3) if lat_sorted else None,
+    }
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--field", choices=sorted(fields()), default="sitl")
+    ap.add_argument("--readers", type=int, default=0)
+    ap.add_argument("--instance", type=int, default=5)
+    args = ap.parse_args()
+    with tempfile.TemporaryDirectory(prefix=f"fieldant-measure-{args.field}-") as tmp:
+        print(json.dumps(run(args.field, args.readers, args.instance, Path(tmp))), flush=True)
+
+
+if __name__ == "__main__":
+    main()
