@@ -167,9 +167,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         if args.command == "plan":
             return _plan(args)
         if args.command == "serve":
-            from app.serve import serve
+            from app.serve import TokenError, serve
 
-            return serve(host=args.host, port=args.port)
+            try:
+                return serve(host=args.host, port=args.port)
+            except TokenError as exc:
+                raise UsageError(str(exc)) from None
         from app.bench import run_bench
 
         return run_bench(quick=args.quick, seeds=args.seeds, markdown=args.markdown)

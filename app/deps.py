@@ -21,7 +21,10 @@ def get_settings_dep(request: Request) -> Settings:
 
 
 def get_session(request: Request) -> Iterator[Session]:
-    """A session per request: committed when the route returns, rolled back on error."""
+    """A session per request: committed when the route returns, rolled back on error.
+
+    Function scope (below): the commit happens before the response is sent, so a client
+    that reads right after a write sees it."""
     with session_scope(request.app.state.session_factory) as session:
         yield session
 
@@ -32,7 +35,7 @@ def get_jobs(request: Request) -> JobBackend:
 
 
 SettingsDep = Annotated[Settings, Depends(get_settings_dep)]
-SessionDep = Annotated[Session, Depends(get_session)]
+SessionDep = Annotated[Session, Depends(get_session, scope="function")]
 JobsDep = Annotated[JobBackend, Depends(get_jobs)]
 
 
@@ -40,11 +43,16 @@ def require_token(
     settings: SettingsDep, authorization: Annotated[str | None, Header()] = None
 ) -> None:
     """Write endpoints need ``Authorization: Bearer <token>`` when a token is configured."""
-    token = settings.api_token
-    if not settings.auth or not token:
+    if not settings.auth:
         return
+    token = (settings.api_token or "").strip()
     scheme, _, given = (authorization or "").partition(" ")
-    if scheme.lower() != "bearer" or not secrets.compare_digest(given.strip(), token):
+    # Bytes: compare_digest refuses non-ASCII text. No token configured never means open.
+    if (
+        not token
+        or scheme.lower() != "bearer"
+        or not secrets.compare_digest(given.strip().encode(), token.encode())
+    ):
         raise Unauthorized(
             "this endpoint needs the API token: send 'Authorization: Bearer <token>' "
             f"(the server keeps it in {settings.token_file})"

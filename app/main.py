@@ -14,7 +14,7 @@ from sqlalchemy.orm import Session, sessionmaker
 from app.api import api_router
 from app.config import Settings, get_settings
 from app.db import make_engine, session_factory, session_scope
-from app.errors import BodyLimit, install_handlers
+from app.handlers import BodyLimit, install_handlers
 from app.jobs.runner import LocalWorkerPool
 from app.migrate import upgrade_to_head
 from app.rover.link import LinkHooks, PumpWiring, RoverLink
@@ -85,6 +85,9 @@ def create_app(settings: Settings | None = None) -> FastAPI:
 
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
+        if settings.auth and not (settings.api_token or "").strip():
+            # Writes would be refused, and a missing token must never mean an open door.
+            raise RuntimeError("auth is on but no API token is set (see app.serve.ensure_token)")
         settings.data_dir.mkdir(parents=True, exist_ok=True)
         upgrade_to_head(settings.sqlalchemy_url)
         engine = make_engine(settings.sqlalchemy_url)

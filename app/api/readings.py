@@ -1,6 +1,5 @@
 from __future__ import annotations
 
-from datetime import datetime
 from typing import Annotated
 
 import numpy as np
@@ -10,6 +9,7 @@ from app.api.uploads import read_limited
 from app.deps import SessionDep, SettingsDep, WriteAccess
 from app.errors import InvalidInput
 from app.models import Reading
+from app.schemas.common import Instant
 from app.schemas.reading import DroughtGrid, ReadingBatch, ReadingRead, ReadingsStored
 from app.services import fields, readings, render
 from app.services.history import field_state
@@ -48,8 +48,8 @@ async def upload_readings_csv(
 def list_readings(
     session: SessionDep,
     field_id: int,
-    since: datetime | None = None,
-    until: datetime | None = None,
+    since: Instant | None = None,
+    until: Instant | None = None,
     sensor_id: str | None = None,
     limit: Annotated[int, Query(ge=1, le=100_000)] = 1000,
 ) -> list[Reading]:

@@ -3,9 +3,9 @@ from __future__ import annotations
 from datetime import datetime
 from typing import Annotated, Literal
 
-from pydantic import AwareDatetime, Field
+from pydantic import Field
 
-from app.schemas.common import Latitude, Longitude, Strict
+from app.schemas.common import Instant, Latitude, Longitude, Strict
 
 Kind = Literal["drought", "moisture"]
 
@@ -14,7 +14,7 @@ class ReadingCreate(Strict):
     """``drought``: an index in [0, 1]; ``moisture``: volumetric water content in %."""
 
     sensor_id: Annotated[str, Field(min_length=1, max_length=100)]
-    measured_at: AwareDatetime
+    measured_at: Instant
     lat: Latitude
     lon: Longitude
     value: Annotated[float, Field(ge=0, le=100)]

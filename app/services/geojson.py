@@ -74,6 +74,11 @@ def rasterise(text: str, cell_size: float) -> tuple[NDArray[np.uint8], float, fl
     if boundary is None:
         raise InvalidInput('GeoJSON needs one feature with properties.kind = "boundary"')
     west, south, east, north = boundary.bounds
+    if not (-90.0 < south <= north < 90.0 and -180.0 <= west <= east <= 180.0):
+        raise InvalidInput(
+            f"the boundary spans latitudes {south:g}..{north:g} and longitudes {west:g}..{east:g}: "
+            "GeoJSON coordinates are [longitude, latitude] in degrees, latitude inside (-90, 90)"
+        )
     # Local metres around the north-west corner (azimuthal equidistant: exact distances).
     to_m = Transformer.from_crs(
         "EPSG:4326",

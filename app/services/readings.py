@@ -5,7 +5,7 @@ from __future__ import annotations
 import csv
 import io
 import math
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from datetime import datetime
 
 import numpy as np
@@ -77,7 +77,7 @@ def parse_csv(text: str) -> tuple[list[ReadingCreate], list[str]]:
         raise InvalidInput(f"line 1: the CSV header lacks {', '.join(missing)}")
     reader.fieldnames = header
     items, where = [], []
-    for row in reader:
+    for row in _rows(reader):
         line = reader.line_num
         if None in row or any(row.get(c) is None for c in header):
             raise InvalidInput(f"line {line}: expected {len(header)} columns")
@@ -95,6 +95,18 @@ def parse_csv(text: str) -> tuple[list[ReadingCreate], list[str]]:
     if not items:
         raise InvalidInput("the CSV has no readings below its header")
     return items, where
+
+
+def _rows(reader: csv.DictReader[str]) -> Iterator[dict[str, str]]:
+    """The reader's rows; its errors (a field over the csv module's limit, a NUL byte)
+    as bad input on their line."""
+    while True:
+        try:
+            yield next(reader)
+        except StopIteration:
+            return
+        except csv.Error as exc:
+            raise InvalidInput(f"line {reader.line_num + 1}: {exc}") from None
 
 
 def add_csv(*, session: Session, field: Field, text: str) -> int:

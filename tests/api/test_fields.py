@@ -1,7 +1,10 @@
 import io
 import json
+from pathlib import Path
+from typing import Any
 
 import numpy as np
+import pytest
 from fastapi.testclient import TestClient
 from PIL import Image
 
@@ -184,6 +187,65 @@ def test_writes_need_the_token_reads_do_not(client: TestClient) -> None:
     assert anonymous.get(f"/api/fields/{f['id']}").status_code == 200
     assert anonymous.delete(f"/api/fields/{f['id']}?confirm=true").status_code == 401
     assert field_count(client) == 1
+
+
+def test_a_non_ascii_authorization_header_is_a_401(client: TestClient) -> None:
+    anonymous = TestClient(client.app)
+    r = anonymous.post(
+        "/api/fields",
+        json={"name": "x", "grid": [".."]},
+        headers={"Authorization": "Bearer caf\u00e9".encode("latin-1")},  # type: ignore[dict-item]
+    )
+    assert r.status_code == 401 and field_count(client) == 0
+
+
+def test_a_blank_or_unreadable_token_stops_the_server_from_starting(tmp_path: Path) -> None:
+    from app.serve import TokenError, ensure_token
+
+    (tmp_path / "api-token").write_text("  \n")
+    with pytest.raises(TokenError, match="api-token is empty"):
+        ensure_token(Settings(data_dir=tmp_path))
+    with pytest.raises(TokenError, match="FIELDANT_API_TOKEN is empty"):
+        ensure_token(Settings(data_dir=tmp_path, api_token=" "))
+    (tmp_path / "api-token").write_bytes(b"\xff\xfe")
+    with pytest.raises(TokenError, match="cannot read"):
+        ensure_token(Settings(data_dir=tmp_path))
+    # And an app without a token refuses to start rather than open its doors.
+    with pytest.raises(RuntimeError, match="no API token"):
+        with TestClient(create_app(Settings(data_dir=tmp_path, demo_field=False))):
+            pass
+    assert not (tmp_path / "fieldant.db").exists()
+
+
+def test_a_write_is_committed_before_its_response_is_sent(settings: Settings) -> None:
+    # Otherwise a client that reads right after a write can get a 404.
+    from sqlalchemy import event
+    from sqlalchemy.orm import Session
+
+    order: list[str] = []
+    app = create_app(settings)
+
+    async def watched(scope: Any, receive: Any, send: Any) -> None:
+        async def tell(message: Any) -> None:
+            if message["type"] == "http.response.start":
+                order.append("response")
+            await send(message)
+
+        await app(scope, receive, tell)
+
+    def committed(session: Session) -> None:
+        order.append("commit")
+
+    event.listen(Session, "after_commit", committed)
+    try:
+        with TestClient(watched) as c:  # type: ignore[arg-type]
+            order.clear()
+            body = {"name": "North plot", "grid": FARM}
+            r = c.post("/api/fields", json=body, headers={"Authorization": f"Bearer {TOKEN}"})
+            assert r.status_code == 201
+    finally:
+        event.remove(Session, "after_commit", committed)
+    assert order.index("commit") < order.index("response")
 
 
 def test_unknown_ids_are_404(client: TestClient) -> None:
