@@ -13,6 +13,7 @@ from app.config import Settings
 from app.db import session_scope
 from app.errors import Unauthorized
 from app.jobs import JobBackend
+from app.work import CpuPool
 
 
 def get_settings_dep(request: Request) -> Settings:
@@ -34,7 +35,13 @@ def get_jobs(request: Request) -> JobBackend:
     return backend
 
 
+def get_cpu(request: Request) -> CpuPool:
+    pool: CpuPool = request.app.state.cpu
+    return pool
+
+
 SettingsDep = Annotated[Settings, Depends(get_settings_dep)]
+CpuDep = Annotated[CpuPool, Depends(get_cpu)]
 SessionDep = Annotated[Session, Depends(get_session, scope="function")]
 JobsDep = Annotated[JobBackend, Depends(get_jobs)]
 

@@ -211,6 +211,10 @@ def parse_text(text: str, *, cell_size: float = 1.0, name: str = "") -> FieldGri
     return FieldGrid(terrain, cell_size, marks.get("S"), marks.get("T"), name)
 
 
+#: Decoding costs about 50 bytes a pixel; a field has at most 1000 x 1000 cells anyway.
+MAX_IMAGE_PIXELS = 2048 * 2048
+
+
 def load_image(
     data: bytes, *, shape: tuple[int, int] | None = None, cell_size: float = 1.0, name: str = ""
 ) -> FieldGrid:
@@ -221,6 +225,12 @@ def load_image(
     """
     try:
         with Image.open(io.BytesIO(data)) as im:
+            width, height = im.size  # from the header: nothing is decoded yet
+            if width * height > MAX_IMAGE_PIXELS:
+                raise MapFormatError(
+                    f"the image is {width}x{height} pixels, over the limit of "
+                    f"{MAX_IMAGE_PIXELS:,} pixels (2048x2048): scale it down first"
+                )
             pixels = np.asarray(im.convert("RGB"), dtype=np.int32)
     except (
         UnidentifiedImageError,

@@ -3,9 +3,10 @@ from __future__ import annotations
 from typing import Annotated
 
 from fastapi import APIRouter, File, Form, Query, Response, UploadFile, status
+from fastapi.concurrency import run_in_threadpool
 
 from app.api.uploads import read_limited
-from app.deps import SessionDep, SettingsDep, WriteAccess
+from app.deps import CpuDep, SessionDep, SettingsDep, WriteAccess
 from app.errors import InvalidInput
 from app.models import Field
 from app.schemas.common import DEFAULT_LAT, DEFAULT_LON
@@ -40,6 +41,7 @@ def create_field(session: SessionDep, data: FieldCreate) -> FieldDetail:
 async def upload_field(
     session: SessionDep,
     settings: SettingsDep,
+    cpu: CpuDep,
     file: Annotated[UploadFile, File(description="text map, PNG/JPEG, JSON grid or GeoJSON")],
     name: Annotated[str, Form(min_length=1, max_length=200)],
     cell_size: Annotated[float, Form(gt=0, le=1000)] = 1.0,
@@ -68,14 +70,12 @@ async def upload_field(
     except ValueError as exc:
         raise InvalidInput(str(exc).splitlines()[-1]) from None
     shape = (rows, cols) if rows is not None and cols is not None else None
-    field = fields.create_from_upload(
-        session=session,
-        meta=meta,
-        filename=file.filename or "upload",
-        content=content,
-        shape=shape,
+    # Decoding in a worker process, storing in a thread: see `upload_readings_csv`.
+    meta, grid = await run_in_threadpool(
+        cpu.run, fields.parse_upload, meta, file.filename or "upload", content, shape
     )
-    return _detail(field)
+    field = await run_in_threadpool(fields.store, session=session, meta=meta, grid=grid)
+    return await run_in_threadpool(_detail, field)
 
 
 @router.get("/{field_id}")

@@ -4,10 +4,10 @@ from typing import Annotated
 
 import numpy as np
 from fastapi import APIRouter, File, Query, Response, UploadFile, status
+from fastapi.concurrency import run_in_threadpool
 
 from app.api.uploads import read_limited
-from app.deps import SessionDep, SettingsDep, WriteAccess
-from app.errors import InvalidInput
+from app.deps import CpuDep, SessionDep, SettingsDep, WriteAccess
 from app.models import Reading
 from app.schemas.common import Instant
 from app.schemas.reading import DroughtGrid, ReadingBatch, ReadingRead, ReadingsStored
@@ -30,17 +30,21 @@ def add_readings(session: SessionDep, field_id: int, batch: ReadingBatch) -> Rea
 async def upload_readings_csv(
     session: SessionDep,
     settings: SettingsDep,
+    cpu: CpuDep,
     field_id: int,
     file: Annotated[UploadFile, File(description="sensor_id,measured_at,lat,lon,value,kind")],
 ) -> ReadingsStored:
     """Store readings from a CSV file: all rows, or none and the broken line's number."""
-    field = fields.get(session=session, field_id=field_id)
+    field = await run_in_threadpool(fields.get, session=session, field_id=field_id)
     data = await read_limited(file, settings)
-    try:
-        text = data.decode("utf-8-sig")
-    except UnicodeDecodeError as exc:
-        raise InvalidInput(f"file {file.filename!r} is not UTF-8 text (byte {exc.start})") from None
-    stored = readings.add_csv(session=session, field=field, text=text)
+    # Parsing in a worker process, storing in a thread: the event loop (and the rover
+    # link's thread) never wait on either.
+    items, where = await run_in_threadpool(
+        cpu.run, readings.decode_csv, data, file.filename or "upload"
+    )
+    stored = await run_in_threadpool(
+        readings.add_parsed, session=session, field=field, items=items, where=where
+    )
     return ReadingsStored(stored=stored, field_id=field_id)
 
 

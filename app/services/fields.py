@@ -44,15 +44,12 @@ def create(*, session: Session, data: FieldCreate) -> Field:
     return _store(session, data, grid)
 
 
-def create_from_upload(
-    *,
-    session: Session,
-    meta: FieldBase,
-    filename: str,
-    content: bytes,
-    shape: tuple[int, int] | None = None,
-) -> Field:
-    """A field from an uploaded map: text, image, JSON grid or GeoJSON FeatureCollection."""
+def parse_upload(
+    meta: FieldBase, filename: str, content: bytes, shape: tuple[int, int] | None
+) -> tuple[FieldBase, FieldGrid]:
+    """The grid of an uploaded map (text, image, JSON grid or GeoJSON FeatureCollection)
+    and its metadata (a GeoJSON brings its own corner). Pure CPU work, no database: the
+    server runs it in a worker process (`app.work.CpuPool`)."""
     if not content:
         raise InvalidInput(f"file {filename!r} is empty")
     head = content.lstrip()[:200]
@@ -65,6 +62,25 @@ def create_from_upload(
             grid = load_map(content, shape=shape, cell_size=meta.cell_size)
         except MapFormatError as exc:
             raise InvalidInput(f"file {filename!r}: {exc}") from None
+    _check_size(grid)
+    return meta, grid
+
+
+def store(*, session: Session, meta: FieldBase, grid: FieldGrid) -> Field:
+    """A new field from a parsed map (see `parse_upload`)."""
+    return _store(session, meta, grid)
+
+
+def create_from_upload(
+    *,
+    session: Session,
+    meta: FieldBase,
+    filename: str,
+    content: bytes,
+    shape: tuple[int, int] | None = None,
+) -> Field:
+    """A field from an uploaded map, parsed here (see `parse_upload`)."""
+    meta, grid = parse_upload(meta, filename, content, shape)
     return _store(session, meta, grid)
 
 

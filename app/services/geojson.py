@@ -24,6 +24,9 @@ from planner import CROP, GROUND, OBSTACLE, ROAD, WATER
 
 KINDS = {"crop": CROP, "road": ROAD, "water": WATER, "obstacle": OBSTACLE}
 MAX_CELLS = 1000
+# Bounds on the work one upload may ask for (shapely parses and unions them all).
+MAX_FEATURES = 10_000
+MAX_VERTICES = 200_000
 
 
 def _features(doc: Any) -> list[dict[str, Any]]:
@@ -43,7 +46,11 @@ def rasterise(text: str, cell_size: float) -> tuple[NDArray[np.uint8], float, fl
         raise InvalidInput(f"invalid GeoJSON at line {exc.lineno}: {exc.msg}") from None
     boundary: BaseGeometry | None = None
     layers: list[tuple[int, BaseGeometry]] = []
-    for k, feature in enumerate(_features(doc)):
+    features = _features(doc)
+    if len(features) > MAX_FEATURES:
+        raise InvalidInput(f"the GeoJSON has {len(features)} features; at most {MAX_FEATURES}")
+    vertices = 0
+    for k, feature in enumerate(features):
         if not isinstance(feature, dict) or not isinstance(feature.get("properties") or {}, dict):
             raise InvalidInput(f"features[{k}]: a feature must be an object with properties")
         kind = (feature.get("properties") or {}).get("kind")
@@ -61,6 +68,9 @@ def rasterise(text: str, cell_size: float) -> tuple[NDArray[np.uint8], float, fl
             raise InvalidInput(f"features[{k}]: not a valid geometry ({exc})") from None
         if not valid:
             raise InvalidInput(f"features[{k}]: the geometry is empty or self-intersecting")
+        vertices += int(shapely.get_num_coordinates(geom))
+        if vertices > MAX_VERTICES:
+            raise InvalidInput(f"the GeoJSON has over {MAX_VERTICES} vertices (at features[{k}])")
         if kind == "boundary":
             if not isinstance(geom, shapely.Polygon | shapely.MultiPolygon):
                 raise InvalidInput(f"features[{k}]: the boundary must be a polygon")
@@ -104,7 +114,10 @@ def rasterise(text: str, cell_size: float) -> tuple[NDArray[np.uint8], float, fl
     terrain[shapely.contains_xy(boundary, lon, lat)] = GROUND
     inside = terrain == GROUND
     half_cell_deg = cell_size / 2 / 111_320.0
-    for code, geom in sorted(layers, key=lambda item: list(KINDS.values()).index(item[0])):
-        area = geom if geom.area > 0 else geom.buffer(half_cell_deg)
-        terrain[inside & shapely.contains_xy(area, lon, lat)] = code
+    # One union per kind: thousands of small polygons cost one containment test, not
+    # one each over the whole grid. Later kinds (in KINDS order) win where they overlap.
+    for code in KINDS.values():
+        areas = [g if g.area > 0 else g.buffer(half_cell_deg) for c, g in layers if c == code]
+        if areas:
+            terrain[inside & shapely.contains_xy(shapely.union_all(areas), lon, lat)] = code
     return terrain, north, west

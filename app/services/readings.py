@@ -20,6 +20,7 @@ from app.schemas.reading import ReadingCreate
 from app.services.fields import georef_of
 
 CSV_COLUMNS = ("sensor_id", "measured_at", "lat", "lon", "value", "kind")
+MAX_CSV_ROWS = 100_000
 
 
 def drought_index(kind: str, value: float, field: Field) -> float:
@@ -68,17 +69,34 @@ def add_batch(*, session: Session, field: Field, items: Sequence[ReadingCreate])
     return len(rows)
 
 
+def decode_csv(data: bytes, filename: str) -> tuple[list[ReadingCreate], list[str]]:
+    """`parse_csv` of an uploaded file's bytes (UTF-8, with or without a BOM). Pure CPU
+    work: the server runs it in a worker process (`app.work.CpuPool`)."""
+    try:
+        text = data.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        raise InvalidInput(f"file {filename!r} is not UTF-8 text (byte {exc.start})") from None
+    return parse_csv(text)
+
+
 def parse_csv(text: str) -> tuple[list[ReadingCreate], list[str]]:
-    """Readings from CSV with a header naming at least ``CSV_COLUMNS`` (kind optional)."""
+    """Readings from CSV with a header naming at least ``CSV_COLUMNS`` (kind optional).
+
+    At most ``MAX_CSV_ROWS`` rows, as in a JSON batch."""
     reader = csv.DictReader(io.StringIO(text))
     header = [h.strip() for h in (reader.fieldnames or [])]
     missing = [c for c in CSV_COLUMNS if c not in header and c != "kind"]
     if missing:
         raise InvalidInput(f"line 1: the CSV header lacks {', '.join(missing)}")
     reader.fieldnames = header
-    items, where = [], []
+    items: list[ReadingCreate] = []
+    where: list[str] = []
     for row in _rows(reader):
         line = reader.line_num
+        if len(items) == MAX_CSV_ROWS:
+            raise InvalidInput(
+                f"line {line}: the CSV has more than {MAX_CSV_ROWS} readings; split the file"
+            )
         if None in row or any(row.get(c) is None for c in header):
             raise InvalidInput(f"line {line}: expected {len(header)} columns")
         try:
@@ -109,8 +127,10 @@ def _rows(reader: csv.DictReader[str]) -> Iterator[dict[str, str]]:
             raise InvalidInput(f"line {reader.line_num + 1}: {exc}") from None
 
 
-def add_csv(*, session: Session, field: Field, text: str) -> int:
-    items, where = parse_csv(text)
+def add_parsed(
+    *, session: Session, field: Field, items: Sequence[ReadingCreate], where: Sequence[str]
+) -> int:
+    """Store parsed readings, all or none; ``where`` names each for the error."""
     rows = _rows_for(field, items, where)
     session.add_all(rows)
     session.flush()

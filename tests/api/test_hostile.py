@@ -129,3 +129,37 @@ def test_a_chunked_body_over_the_limit_is_refused_before_auth(
         headers={"Content-Type": "application/json", "Transfer-Encoding": "chunked"},
     )
     assert r.status_code == 201, r.text
+
+
+def test_an_image_too_large_to_decode_is_refused_from_its_header(api: TestClient) -> None:
+    import io
+
+    from PIL import Image
+
+    png = io.BytesIO()
+    Image.new("RGB", (2049, 2049), (0, 160, 0)).save(png, format="PNG")
+    assert len(png.getvalue()) < 100_000  # small on the wire, 4.2 M pixels decoded
+    before = len(api.get("/api/fields").json())
+    r = api.post(
+        "/api/fields/upload",
+        files={"file": ("big.png", png.getvalue(), "image/png")},
+        data={"name": "big"},
+    )
+    assert r.status_code == 422 and "2049x2049 pixels, over the limit" in r.json()["detail"]
+    assert len(api.get("/api/fields").json()) == before
+
+
+def test_csv_rows_and_geojson_features_are_bounded(monkeypatch: pytest.MonkeyPatch) -> None:
+    from app.errors import InvalidInput
+    from app.services import geojson, readings
+
+    monkeypatch.setattr(readings, "MAX_CSV_ROWS", 3)
+    rows = "".join(f"p{k},2026-06-01T08:00Z,20.0,110.0,0.5,drought\n" for k in range(4))
+    with pytest.raises(InvalidInput, match="line 5: the CSV has more than 3 readings"):
+        readings.parse_csv("sensor_id,measured_at,lat,lon,value,kind\n" + rows)
+    monkeypatch.setattr(geojson, "MAX_FEATURES", 2)
+    point = {"type": "Feature", "properties": {"kind": "obstacle"}}
+    point["geometry"] = {"type": "Point", "coordinates": [110.0, 20.0]}
+    doc = {"type": "FeatureCollection", "features": [point] * 3}
+    with pytest.raises(InvalidInput, match="3 features; at most 2"):
+        geojson.rasterise(json.dumps(doc), 1.0)
