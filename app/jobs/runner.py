@@ -48,7 +48,7 @@ class LocalWorkerPool:
         self.progress_interval = progress_interval
         self.poll_s = poll_s
         self._ctx = _context()
-        self._running: dict[int, BaseProcess] = {}
+        self._running: dict[int, tuple[BaseProcess, int]] = {}  # job id: (worker, attempt)
         self._wake = threading.Event()
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
@@ -69,13 +69,13 @@ class LocalWorkerPool:
         self._wake.set()
         if self._thread is not None:
             self._thread.join(timeout=10)
-        for job_id, proc in list(self._running.items()):
+        for job_id, (proc, attempt) in list(self._running.items()):
             proc.terminate()
             proc.join(timeout=5)
             with session_scope(self.factory) as s:
                 s.execute(
                     update(Job)
-                    .where(Job.id == job_id, Job.state == RUNNING)
+                    .where(Job.id == job_id, Job.state == RUNNING, Job.attempts == attempt)
                     .values(state=QUEUED, started_at=None, worker_pid=None)
                 )
         self._running.clear()
@@ -91,7 +91,7 @@ class LocalWorkerPool:
             self._wake.clear()
 
     def _reap(self) -> None:
-        for job_id, proc in list(self._running.items()):
+        for job_id, (proc, attempt) in list(self._running.items()):
             if proc.is_alive():
                 continue
             proc.join()
@@ -101,7 +101,7 @@ class LocalWorkerPool:
                 how = f"signal {-code}" if code is not None and code < 0 else f"exit code {code}"
                 s.execute(
                     update(Job)
-                    .where(Job.id == job_id, Job.state == RUNNING)
+                    .where(Job.id == job_id, Job.state == RUNNING, Job.attempts == attempt)
                     .values(
                         state=FAILED,
                         finished_at=utcnow(),
@@ -115,16 +115,16 @@ class LocalWorkerPool:
                 job = jobs.claim_next(session=s)
                 if job is None:
                     return
-                job_id = job.id
+                job_id, attempt = job.id, job.attempts
             from app.jobs.worker import run_job
 
             proc = self._ctx.Process(
                 target=run_job,
-                args=(self.db_url, job_id, self.progress_interval),
+                args=(self.db_url, job_id, self.progress_interval, attempt),
                 name=f"fieldant-job-{job_id}",
                 daemon=True,
             )
             proc.start()
-            self._running[job_id] = proc
+            self._running[job_id] = (proc, attempt)
             with session_scope(self.factory) as s:
                 s.execute(update(Job).where(Job.id == job_id).values(worker_pid=proc.pid))

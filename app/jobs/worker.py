@@ -29,26 +29,33 @@ log = logging.getLogger("fieldant.worker")
 
 
 class Orphaned(Exception):
-    """The server that started this worker is gone; the job will be re-queued."""
+    """The server that started this worker is gone, or the job was claimed again after a
+    restart (its ``attempts`` moved on): this worker stops and writes nothing more."""
 
 
-def _finish(factory: Any, job_id: int, state: str, error: str | None = None) -> None:
+def _ours(job_id: int, attempt: int) -> Any:
+    """The job row while it is still this worker's run (``attempt``), for guarded writes."""
+    return update(Job).where(Job.id == job_id, Job.state == RUNNING, Job.attempts == attempt)
+
+
+def _finish(factory: Any, job_id: int, attempt: int, state: str, error: str | None = None) -> None:
     with session_scope(factory) as s:
-        s.execute(
-            update(Job)
-            .where(Job.id == job_id, Job.state == RUNNING)
-            .values(state=state, error=error, finished_at=utcnow())
-        )
+        s.execute(_ours(job_id, attempt).values(state=state, error=error, finished_at=utcnow()))
 
 
-def run_job(db_url: str, job_id: int, progress_interval: float = 0.25) -> None:
+def run_job(db_url: str, job_id: int, progress_interval: float = 0.25, attempt: int = 1) -> None:
+    """Run job ``job_id`` as its ``attempt``-th run.
+
+    Every write is guarded by the attempt, so a worker left over from a server killed
+    mid-job (claimed again since) can neither move the progress back nor write results:
+    each job's results are written once, by the run that finishes it."""
     engine = make_engine(db_url)
     factory = session_factory(engine)
     parent = os.getppid()
     try:
         with session_scope(factory) as s:
             job = s.get(Job, job_id)
-            if job is None or job.state != RUNNING:
+            if job is None or job.state != RUNNING or job.attempts != attempt:
                 return
             record = s.get(Plan, job.plan_id)
             assert record is not None
@@ -68,12 +75,12 @@ def run_job(db_url: str, job_id: int, progress_interval: float = 0.25) -> None:
             now = time.monotonic()
             with factory() as s:
                 if now - last >= progress_interval or done == total:
-                    s.execute(
-                        update(Job)
-                        .where(Job.id == job_id)
-                        .values(done=done, total=total, best_length=best)
+                    moved = s.execute(
+                        _ours(job_id, attempt).values(done=done, total=total, best_length=best)
                     )
                     s.commit()
+                    if moved.rowcount == 0:  # type: ignore[attr-defined]
+                        raise Orphaned
                     last = now
                 cancel = s.scalar(select(Job.cancel_requested).where(Job.id == job_id))
             return not cancel
@@ -100,20 +107,20 @@ def run_job(db_url: str, job_id: int, progress_interval: float = 0.25) -> None:
             for r in result.rounds
         ]
         with session_scope(factory) as s:
-            s.execute(update(Plan).where(Plan.id == record.id).values(result=rounds_json))
-            s.execute(
-                update(Job)
-                .where(Job.id == job_id, Job.state == RUNNING)
-                .values(state=DONE, done=Job.total, finished_at=utcnow())
+            done_now = s.execute(
+                _ours(job_id, attempt).values(state=DONE, done=Job.total, finished_at=utcnow())
             )
+            if done_now.rowcount == 0:  # type: ignore[attr-defined]
+                raise Orphaned
+            s.execute(update(Plan).where(Plan.id == record.id).values(result=rounds_json))
     except Orphaned:
-        log.warning("job %s: server gone, leaving the job to be re-queued", job_id)
+        log.warning("job %s: no longer this worker's (server gone or job re-claimed)", job_id)
     except PlanCancelled as exc:
-        _finish(factory, job_id, CANCELLED, str(exc))
+        _finish(factory, job_id, attempt, CANCELLED, str(exc))
     except PlannerError as exc:
-        _finish(factory, job_id, FAILED, str(exc))
+        _finish(factory, job_id, attempt, FAILED, str(exc))
     except Exception as exc:
         log.exception("job %s failed", job_id)
-        _finish(factory, job_id, FAILED, f"internal error: {type(exc).__name__}: {exc}")
+        _finish(factory, job_id, attempt, FAILED, f"internal error: {type(exc).__name__}: {exc}")
     finally:
         engine.dispose()

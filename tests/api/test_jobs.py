@@ -108,3 +108,33 @@ def test_server_sent_events_until_the_job_ends(client: TestClient) -> None:
     assert (
         client.get(f"/api/jobs/{job_id}/events").status_code == 200
     )  # an ended job: one event and end
+
+
+def test_a_worker_whose_job_was_claimed_again_stops_and_writes_nothing(
+    client: TestClient,
+) -> None:
+    # What a server killed mid-job leaves: its worker still running while the restarted
+    # server has claimed the job again (attempts moved on).
+    from sqlalchemy import update
+
+    from app.models import Job
+
+    f = make_field(client, grid=["." * 60] * 60)
+    plan = client.post(f"/api/fields/{f['id']}/plans", json={**LONG, "rounds": 2}).json()
+    job_id = plan["job"]["id"]
+    deadline = time.monotonic() + 60
+    while client.get(f"/api/jobs/{job_id}").json()["done"] == 0:
+        assert time.monotonic() < deadline
+        time.sleep(0.05)
+    pool = client.app.state.jobs  # type: ignore[attr-defined]
+    worker, attempt = pool._running[job_id]
+    with client.app.state.session_factory() as s:  # type: ignore[attr-defined]
+        s.execute(update(Job).where(Job.id == job_id).values(attempts=attempt + 1))
+        s.commit()
+    worker.join(timeout=30)
+    assert not worker.is_alive()  # it noticed at its next progress report
+    stalled = client.get(f"/api/jobs/{job_id}").json()
+    time.sleep(0.5)
+    again = client.get(f"/api/jobs/{job_id}").json()
+    assert again["done"] == stalled["done"] and again["state"] == "running"
+    assert client.get(f"/api/plans/{plan['id']}").json()["results"] in (None, [])

@@ -94,7 +94,16 @@ def test_a_job_survives_a_server_killed_mid_job(tmp_path: Path) -> None:
             time.sleep(0.05)
         server.kill()  # SIGKILL: no shutdown hook runs
         server.start()
-        assert wait_job(api, job_id, timeout=180, until=("done",))["state"] == "done"
+        # The run the restarted server starts is the only one: its progress only grows
+        # (a leftover worker of the killed server stops at its next progress report).
+        seen: list[int] = []
+        deadline = time.monotonic() + 180
+        while (job := api.get(f"/api/jobs/{job_id}").json())["state"] != "done":
+            assert job["state"] in ("queued", "running") and time.monotonic() < deadline, job
+            seen.append(job["done"])
+            time.sleep(0.1)
+        restarted = next((k for k in range(1, len(seen)) if seen[k] < seen[k - 1]), 0)
+        assert seen[restarted:] == sorted(seen[restarted:]), seen
         got = api.get(f"/api/plans/{plan['id']}").json()
         assert len(got["results"]) == 3 and got["results"][2]["path"][-1] == [39, 39]
         assert [f["name"] for f in api.get("/api/fields").json()] == ["open"]

@@ -92,7 +92,9 @@ class Readers:
             t.join(timeout=40)
 
 
-def run(name: str, readers: int, instance: int, work: Path) -> dict[str, Any]:
+def run(
+    name: str, readers: int, instance: int, work: Path, save: Path | None = None
+) -> dict[str, Any]:
     grid_rows, start, target, rotation = fields()[name]
     georef = GeoReference(LAT0, LON0, 1.0, rotation)
     lat, lon = georef.cell_to_latlon([start[0]], [start[1]])
@@ -129,7 +131,7 @@ def run(name: str, readers: int, instance: int, work: Path) -> dict[str, Any]:
         server.start()
         try:
             with server.client() as api:
-                return _drive(api, server, name, grid_rows, start, target, georef, readers)
+                return _drive(api, server, name, grid_rows, start, target, georef, readers, save)
         finally:
             server.stop()
             sensor.terminate()
@@ -155,6 +157,7 @@ def _drive(
     target: tuple[int, int],
     georef: GeoReference,
     readers: int,
+    save: Path | None,
 ) -> dict[str, Any]:
     field = api.post(
         "/api/fields",
@@ -205,6 +208,9 @@ def _drive(
     watered = np.zeros(grid.shape, dtype=bool)
     for a, b in cruise["irrigated"]:
         watered[a, b] = True
+    if save is not None:
+        detail = {"mission": mission, "cruise": cruise, "plan_round": result}
+        (save / f"{name}.detail.json").write_text(json.dumps(detail))
     lat_sorted = sorted(crowd.latencies)
     log = server.log.read_text(errors="replace")
     return {
@@ -235,9 +241,11 @@ def main() -> None:
     ap.add_argument("--field", choices=sorted(fields()), default="sitl")
     ap.add_argument("--readers", type=int, default=0)
     ap.add_argument("--instance", type=int, default=5)
+    ap.add_argument("--save", type=Path, help="write the mission and cruise here as JSON")
     args = ap.parse_args()
     with tempfile.TemporaryDirectory(prefix=f"fieldant-measure-{args.field}-") as tmp:
-        print(json.dumps(run(args.field, args.readers, args.instance, Path(tmp))), flush=True)
+        row = run(args.field, args.readers, args.instance, Path(tmp), args.save)
+        print(json.dumps(row), flush=True)
 
 
 if __name__ == "__main__":
