@@ -31,6 +31,7 @@ class Settings(BaseSettings):
     rover_timeout_s: float = Field(default=5.0, gt=0, le=120)
     rover_lost_timeout_s: float = Field(default=30.0, gt=0, le=3600)
     rover_speed_m_s: float = Field(default=1.0, ge=0.8, le=5)
+    rover_off_route_m: float = Field(default=3.0, gt=0.5, le=100)
     acceptance_radius_m: float = Field(default=0.5, gt=0, le=50)
     pump_l_per_s: float = Field(default=0.2, gt=0, le=100)
     pump_actuator_index: int = Field(default=0, ge=0, le=5)

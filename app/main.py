@@ -68,6 +68,7 @@ def _rover_link(settings: Settings, factory: sessionmaker[Session]) -> RoverLink
         LinkHooks(save_samples=save_samples, finish=finish),
         connect_timeout_s=settings.rover_timeout_s,
         lost_timeout_s=settings.rover_lost_timeout_s,
+        off_route_m=settings.rover_off_route_m,
         pump=PumpWiring(
             servo=settings.pump_servo,
             pwm_off=settings.pump_pwm_off,

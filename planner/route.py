@@ -55,6 +55,7 @@ class RouteParams:
     start_turn: float = 60.0
     corner_turn: float = 30.0
     corner_stop_m: float = 0.8
+    min_stop_gap: float = 3.0
     clearance: float = 0.75
     flow_step: float = 0.05
 
@@ -165,6 +166,64 @@ def _needed(vs: list[_Vertex]) -> list[_Vertex]:
     if len(vs) > 1:
         keep.append(vs[-1])
     return keep
+
+
+def _spaced_stops(vs: list[_Vertex], rp: RouteParams) -> list[_Vertex]:
+    """Keep spray stops at least ``min_stop_gap`` metres of route apart; the seconds of
+    the others are sprayed standing at the nearest kept stop of their run.
+
+    Every stop ends a mission part, and PX4 runs a part that ends under a metre from
+    where it starts badly: from a standstill its rover overshoots such a waypoint and
+    can drive off after it for good (SITL, twice in a farm run). A run is a stretch of
+    stops each within the gap of the last, so their water stays on the crop they serve;
+    the pump runs at each leg's flow on the way. Refill stops stay where they are.
+    """
+    at = np.array([vx.at for vx in vs])
+    pos = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(at, axis=0).T))])
+    hold = [vx.hold for vx in vs]
+    kept: set[int] = set()
+    anchor = 0.0  # where the rover last set off from a standstill
+    run: list[int] = []
+
+    def close(run: list[int]) -> None:
+        nonlocal anchor
+        if not run:
+            return
+        mine = []
+        for k in run:
+            if k == 0 or pos[k] - anchor >= rp.min_stop_gap:
+                mine.append(k)
+                anchor = float(pos[k])
+        if not mine:
+            mine, anchor = [run[-1]], float(pos[run[-1]])
+        kept.update(mine)
+        for k in run:
+            if k not in mine:
+                nearest = min(mine, key=lambda m: abs(pos[m] - pos[k]))
+                hold[nearest] += hold[k]
+                hold[k] = 0.0
+
+    for k, vx in enumerate(vs):
+        if vx.kind != STOP:
+            continue
+        if vx.hold_flow == 0.0:  # a refill: runs end there, and the rover sets off again
+            close(run)
+            run, anchor = [], float(pos[k])
+            continue
+        if run and pos[k] - pos[run[-1]] > rp.min_stop_gap:
+            close(run)
+            run = []
+        run.append(k)
+    close(run)
+    out = []
+    for k, vx in enumerate(vs):
+        if vx.kind == STOP and vx.hold_flow > 0:
+            if k in kept:
+                vx = _Vertex(vx.at, vx.flow, hold[k], vx.hold_flow, STOP)
+            else:
+                vx = _Vertex(vx.at, vx.flow, 0.0, 0.0, WAYPOINT)
+        out.append(vx)
+    return out
 
 
 def _stops_off_corners(vs: list[_Vertex], rp: RouteParams, cell: float) -> list[_Vertex]:
@@ -345,13 +404,23 @@ def plan_route(
     v = vehicle or Vehicle(speed=plan.speed)
     rp = params or RouteParams()
     cell = field.cell_size
-    vs = _stops_off_corners(_needed(_vertices(plan, rp, cell)), rp, cell)
+    vs = _stops_off_corners(_needed(_spaced_stops(_vertices(plan, rp, cell), rp)), rp, cell)
     out: list[_Vertex] = []
 
     def where(at: NDArray[np.float64]) -> str:
         return f"cell ({round(-at[0] / cell)}, {round(at[1] / cell)})"
 
+    # Spray seconds of stops a turn cut out or passed by: sprayed at the next stop.
+    owed = [0.0]
+
+    def drop(vx: _Vertex) -> None:
+        if vx.kind == STOP and vx.hold_flow > 0:
+            owed[0] += vx.hold
+
     def emit(vx: _Vertex) -> None:
+        if vx.kind == STOP and vx.hold_flow > 0 and owed[0] > 0:
+            vx = _Vertex(vx.at, vx.flow, vx.hold + owed[0], vx.hold_flow, STOP)
+            owed[0] = 0.0
         if out and np.allclose(out[-1].at, vx.at, atol=1e-6):
             if vx.hold > 0:
                 out[-1].hold += vx.hold
@@ -448,10 +517,12 @@ def plan_route(
             if walked >= back - 1e-6 or len(out) == 1:
                 break
             here, flow = out[-1].at, out[-1].flow
-            out.pop()
+            drop(out.pop())
         # The pump is off while turning: a stop on the turn sprays, standing, what the
         # replaced legs would have sprayed on the move.
         extra = replaced / v.speed if vx.hold_flow > 0 else 0.0
+        if not through:
+            drop(vx)  # a spray stop passed by
         for i, p in enumerate(points):
             if through and np.allclose(p, vx.at, atol=1e-6):
                 emit(_Vertex(p, 0.0, vx.hold + extra, vx.hold_flow, STOP))
@@ -463,6 +534,7 @@ def plan_route(
             walked += float(np.hypot(*(vs[nxt].at - vs[nxt - 1].at)))
             if walked > fore + 1e-6:
                 break
+            drop(vs[nxt])
             nxt += 1
         return nxt
 
@@ -487,6 +559,9 @@ def plan_route(
             continue
         emit(vx)
         k += 1
+    if owed[0] > 0:  # the rest at the end of the route
+        last = out[-1]
+        out[-1] = _Vertex(last.at, last.flow, last.hold + owed[0], 1.0, STOP)
     pts = np.array([vx.at for vx in out])
     hold = np.array([vx.hold for vx in out])
     pts = _aim_stops(pts, hold, v)

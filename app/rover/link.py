@@ -30,6 +30,7 @@ from dataclasses import dataclass, replace
 from typing import Any, TypeVar
 
 from app.errors import Conflict, RoverUnavailable
+from app.rover.guard import distance_to_route, rest_of_part
 from app.rover.protocol import MISSION_RESULTS, NAV_WAYPOINT, MissionItemSpec, first_difference
 from app.rover.state import (
     MISSION_STATES,
@@ -97,6 +98,7 @@ class RoverLink:
         connect_timeout_s: float = 5.0,
         lost_timeout_s: float = 30.0,
         confirm_timeout_s: float = 8.0,
+        off_route_m: float = 3.0,
         pump: PumpWiring | None = None,
         resume: ActiveMission | None = None,
     ) -> None:
@@ -105,6 +107,7 @@ class RoverLink:
         self.connect_timeout_s = connect_timeout_s
         self.lost_timeout_s = lost_timeout_s
         self.confirm_timeout_s = confirm_timeout_s
+        self.off_route_m = off_route_m
         self.pump = pump or PumpWiring()
         self._resume = resume
         self._state = RoverState(url=url)
@@ -128,6 +131,7 @@ class RoverLink:
         self._lost_at: float | None = None
         self._hold_task: asyncio.Task[None] | None = None
         self._finishing = False
+        self._on_vehicle: list[MissionItemSpec] = []  # the part the vehicle holds
 
     # -- thread and loop ------------------------------------------------------------
     def start(self) -> None:
@@ -302,6 +306,48 @@ class RoverLink:
             rec = self.recording
             if rec is not None:
                 rec.pending.append(Sample(time.time(), lat, lon, self._get("pump") or 0.0))
+                self._guard(rec, lat, lon)
+
+    def _guard(self, rec: Recording, lat: float, lon: float) -> None:
+        """Put a rover that left the part it drives back on it (see `app.rover.guard`)."""
+        if rec.recovering or rec.advancing or self._finishing or not self._on_vehicle:
+            return
+        if self._current.get("state") != 3 or self._get("mode") != "MISSION":
+            return
+        off = distance_to_route(lat, lon, self._on_vehicle)
+        if off > self.off_route_m:
+            rec.recovering = True
+            self._hold_task = self._loop.create_task(self._recover(rec, off))
+
+    async def _recover(self, rec: Recording, off: float) -> None:
+        from mavsdk.plugins.mission_raw import MissionRawError
+
+        seq = self._current.get("seq", 0)
+        try:
+            rec.recoveries += 1
+            if rec.recoveries > 3:
+                await self._hold_vehicle()
+                await self._finish(
+                    "interrupted", f"the rover left its route {rec.recoveries} times ({off:.0f} m)"
+                )
+                return
+            log.warning(
+                "rover %.1f m off its route, heading for item %d of part %d: holding it and "
+                "sending the rest of the part from where it stands",
+                off,
+                seq,
+                rec.part + 1,
+            )
+            await self._hold_vehicle()
+            lat, lon = self._get("lat"), self._get("lon")
+            part = rest_of_part(self._on_vehicle, seq, lat, lon)
+            await self._transfer(part)
+            rec.total = len(part)
+            await self.mission.start_mission()
+        except (Conflict, RoverUnavailable, MissionRawError) as exc:
+            await self._finish("interrupted", f"could not put the rover back on its route: {exc}")
+        finally:
+            rec.recovering = False
 
     async def _watch_heading(self) -> None:
         async for heading in self.telemetry.subscribe_heading():
@@ -367,7 +413,7 @@ class RoverLink:
             rec.started = now in (3, 4) or (now == 5 and rec.last_state in (2, 3, 4))
             rec.last_state = now
         if state == "complete" and rec is not None and active is not None and not rec.advancing:
-            if self._current["total"] == len(active.parts[rec.part]) and not self._finishing:
+            if self._current["total"] == rec.total and not self._finishing:
                 rec.advancing = True
                 self._hold_task = self._loop.create_task(self._advance(rec, active))
 
@@ -541,6 +587,7 @@ class RoverLink:
         if difference is not None:
             raise Conflict(f"read-back mismatch: {difference}")
         await self._await_accepted(len(items), began)
+        self._on_vehicle = items
         return UploadReport(len(items), seconds)
 
     async def _await_accepted(self, count: int, began: float) -> None:
@@ -577,7 +624,11 @@ class RoverLink:
                 )
             began = time.monotonic()
             # Record from the first moment: the start waypoint is reached at once.
-            self.recording = Recording(mission_id, last_state=self._current.get("state", 0))
+            self.recording = Recording(
+                mission_id,
+                last_state=self._current.get("state", 0),
+                total=len(self.active.parts[0]),
+            )
             self._finishing = False
             self._set(part=1, parts=len(self.active.parts))
             try:
@@ -663,6 +714,7 @@ class RoverLink:
             for attempt in range(4):
                 try:
                     await self._transfer(part)
+                    rec.total = len(part)
                     await self.mission.start_mission()
                     break
                 except (Conflict, RoverUnavailable, MissionRawError) as exc:
@@ -730,7 +782,9 @@ class RoverLink:
         from mavsdk.plugins.mission_raw import MissionRawError
 
         deadline = time.monotonic() + self.lost_timeout_s
-        while not self._current and time.monotonic() < deadline:
+        # Both the mission state and whether the vehicle is armed must be known: the
+        # first telemetry after a restart arrives in any order.
+        while (not self._current or self._get("armed") is None) and time.monotonic() < deadline:
             await asyncio.sleep(0.2)
         part = None
         try:
@@ -755,7 +809,10 @@ class RoverLink:
         self._set(mission_id=mission.id)
         if not mission.running:
             return
-        rec = self.recording = Recording(mission.id, part=part, started=True)
+        rec = self.recording = Recording(
+            mission.id, part=part, started=True, total=len(mission.parts[part])
+        )
+        self._on_vehicle = mission.parts[part]
         self._set(recording=True, part=part + 1, parts=len(mission.parts))
         if state == 5:  # the part ended while no one was watching: carry on from its stop
             rec.advancing = True

@@ -88,6 +88,11 @@ class Recording:
     #: short first part can end before anyone looks.
     started: bool = False
     last_state: int = 0
+    #: items of the part on the vehicle (its MISSION_CURRENT total), and the times the
+    #: rover was put back on its route (`app.rover.guard`)
+    total: int = 0
+    recoveries: int = 0
+    recovering: bool = False
 
 
 def real_position(lat: float, lon: float) -> bool:

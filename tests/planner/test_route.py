@@ -34,8 +34,11 @@ def test_stops_hold_the_rover_on_their_cells_with_the_pump_on() -> None:
     assert (plan.dwell[1:] > 0).all()  # 3 L a step, 0.2 L/s over 1 s of driving: stop
     route = plan_route(field, plan)
     stops = np.flatnonzero(route.kind == STOP)
-    # Every cell, the first included (it is sprayed standing), is a stop at full flow.
-    assert len(stops) == 10 and (route.hold_flow[stops] == 1.0).all()
+    # A stop every cell would be a mission part every metre, which PX4 drives badly:
+    # the stops (the start's included) are min_stop_gap (3 m) apart and spray the
+    # seconds of those between.
+    assert len(stops) == 4 and (route.hold_flow[stops] == 1.0).all()
+    assert (np.diff(route.points[stops, 1]) >= 3.0 - 0.5).all()
     assert route.hold[stops].sum() == pytest.approx(plan.dwell.sum())
     # Where the model holds the rover, it stands within 0.45 m of the cell centre.
     for k in stops[:-1]:
@@ -124,6 +127,8 @@ def test_the_bundled_farm_is_drivable_with_default_settings() -> None:
     for r in result.rounds:
         assert r.route is not None, r.route_error
         assert r.route.incursion == 0.0 and r.route.track.completed
-        # Water is lost only on the manoeuvres (pump off) and stops a turn passes by.
+        # Stops a turn cuts out spray at the next stop: only the pump-off manoeuvres lose.
         planned = r.irrigation.total_litres
-        assert 0.9 * planned < r.route.litres(0.2) < 1.02 * planned
+        assert 0.97 * planned < r.route.litres(0.2) < 1.02 * planned
+        stops = r.route.points[(r.route.kind == STOP) & (r.route.hold_flow > 0)]
+        assert len(stops) < 25  # a part every few metres, not every cell

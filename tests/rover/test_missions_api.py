@@ -34,6 +34,7 @@ ENV = {
     "FIELDANT_REFILL_SECONDS": "1",
     "FIELDANT_PUMP_L_PER_S": "1.5",
     "FIELDANT_DEMO_FIELD": "false",
+    "FIELDANT_LOG_LEVEL": "info",
 }
 
 
@@ -321,3 +322,33 @@ def test_a_server_killed_mid_mission_takes_it_up_again(tmp_path: Path) -> None:
                 assert times[-1] - times[0] > 5  # the track from before the kill is kept
         finally:
             server.stop()
+
+
+def test_a_rover_that_runs_off_its_route_is_put_back_on_it(stack: dict[str, Any]) -> None:
+    """As PX4's rover did in SITL: it misses a waypoint and drives straight on for good.
+
+    The link holds it once it is ``rover_off_route_m`` (3 m) off the part it drives and
+    sends the rest of the part from where it stands: the mission still completes, and
+    the track never strays far."""
+    api: httpx.Client = stack["api"]
+    field, plan = planned_round(api)
+    args = rover_args(stack["data"], "--runaway-after", "3")
+    with sim_rover(*args, speedup=4, port=stack["port"]):
+        wait_for(lambda: connected(api), 20, "the rover link")
+        mission = api.post(f"/api/plans/{plan['id']}/rounds/1/mission").json()
+        assert api.post(f"/api/missions/{mission['id']}/start").status_code == 200
+        done = wait_for(lambda: ended(api, mission["id"]), 120, "the mission to end")
+    assert done["state"] == "complete", done
+    cruise = next(
+        c
+        for c in api.get(f"/api/fields/{field['id']}/cruises").json()
+        if c["extra"]["mission_id"] == mission["id"]
+    )
+    georef = GeoReference(LAT0, LON0, 1.0)
+    track = np.array(cruise["extra"]["track"])
+    r, c = georef.latlon_to_grid(track[:, 1], track[:, 2])
+    grid = parse_text("\n".join(FARM))
+    inside = (r >= -1) & (r <= grid.shape[0] + 1) & (c >= -1) & (c <= grid.shape[1] + 1)
+    assert inside.all()  # without the guard it leaves the field and never comes back
+    log = stack["server"].log.read_text()
+    assert "off its route" in log

@@ -41,6 +41,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument(
         "--glitch-every", type=int, default=0, help="report every Nth position as NaN"
     )
+    parser.add_argument(
+        "--runaway-after",
+        type=int,
+        default=0,
+        help="after N waypoints, miss the next and drive straight on (PX4 did; once)",
+    )
     parser.add_argument("--no-sensor", action="store_true", help="carry no drought sensor")
     parser.add_argument("--truth-map", help="field map whose drought truth the sensor reads")
     parser.add_argument(
@@ -59,7 +65,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         args.url,
         (lat, lon),
         speedup=args.speedup,
-        faults=Faults(args.refuse_item, args.corrupt_item, args.capacity, args.glitch_every),
+        faults=Faults(
+            args.refuse_item,
+            args.corrupt_item,
+            args.capacity,
+            args.glitch_every,
+            args.runaway_after,
+        ),
         truth=truth,
         sensor=not args.no_sensor,
         heading_deg=args.heading,

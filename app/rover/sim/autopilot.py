@@ -54,6 +54,7 @@ class Faults:
     corrupt_seq: int | None = None
     capacity: int = 2000
     glitch_every: int = 0
+    runaway_after: int = 0
 
 
 class SimRover:
@@ -80,6 +81,7 @@ class SimRover:
             Vehicle(),
             self._local,
             State(0.0, 0.0, math.radians(heading_deg)),
+            runaway_after=self.faults.runaway_after,
         )
         self.armed = False
         self.battery = 100.0

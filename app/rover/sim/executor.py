@@ -14,6 +14,10 @@ Pure Python over `planner.vehicle` (no MAVLink here), so it is testable on its o
   drives on from the current item.
 * A mission with TAKEOFF, LAND or CONDITION_DELAY is stored but not valid (PX4's
   feasibility check): it cannot be started.
+* ``runaway_after`` (a fault, once): after that many waypoints reached, the rover misses
+  the next one and drives straight on for good, as PX4's SIH rover did in SITL when it
+  overshot a waypoint outside its acceptance radius (``docs/rover.md``). HOLD or a new
+  upload ends it.
 """
 
 from __future__ import annotations
@@ -49,12 +53,16 @@ class Executor:
     hold_point: tuple[float, float] | None = None
     _leg_start: tuple[float, float] | None = None
     _target: tuple[float, float] | None = None
+    runaway_after: int = 0
+    reached: int = 0
+    running_away: bool = False
 
     @property
     def valid(self) -> bool:
         return bool(self.items) and not any(int(i["command"]) in INFEASIBLE for i in self.items)
 
     def load(self, items: list[dict[str, Any]]) -> None:
+        self.running_away = False
         self.items, self.current, self.finished = items, 0, False
         self._leg_start = self._target = None
         self.delay_left = 0.0
@@ -70,6 +78,7 @@ class Executor:
         return True
 
     def hold(self) -> None:
+        self.running_away = False
         self.running = False
         self.hold_point = (self.state.north, self.state.east)
 
@@ -141,7 +150,14 @@ class Executor:
             self._target = target
         nxt = self._next_position(self.current)
         dist = math.hypot(target[0] - s.north, target[1] - s.east)
+        if self.running_away:  # straight on along the rover's heading, never accepting
+            ahead = (s.north + 1e3 * math.cos(s.heading), s.east + 1e3 * math.sin(s.heading))
+            step(v, s, target=ahead, leg_start=(s.north, s.east), target_speed=speed, dt=dt)
+            return events
         if dist <= acceptance_radius(v, self._leg_start, target, nxt):
+            self.reached += 1
+            if self.runaway_after and self.reached == self.runaway_after and nxt is not None:
+                self.running_away = True
             events.append(("reached", self.current))
             self.current += 1
             events.append(("current", self.current))
