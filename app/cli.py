@@ -1,4 +1,5 @@
-"""The ``fieldant`` command line: ``plan`` a cruise, ``bench`` the planner.
+"""The ``fieldant`` command line: ``plan`` a cruise, ``serve``, ``bench`` the planner,
+``backup`` and ``restore`` the database.
 
 Bad input exits with code 2 and one line on stderr saying what is wrong.
 """
@@ -72,6 +73,11 @@ def build_parser() -> argparse.ArgumentParser:
 
     sub.add_parser("sim-rover", help="run a simulated PX4 rover (see fieldant sim-rover -h)")
     sub.add_parser("sim-sensor", help="a simulated drought sensor for PX4 SITL (see -h)")
+
+    k = sub.add_parser("backup", help="copy the database consistently (the server may run)")
+    k.add_argument("path", type=Path, help="the new backup file")
+    r = sub.add_parser("restore", help="replace the database with a backup (server stopped)")
+    r.add_argument("path", type=Path, help="a file written by fieldant backup")
 
     b = sub.add_parser("bench", help="benchmark the planner on every benchmark map")
     b.add_argument("--quick", action="store_true", help="fewer seeds and smaller runs")
@@ -152,6 +158,23 @@ def _plan(args: argparse.Namespace) -> int:
     return 0
 
 
+def _backup(command: str, path: Path) -> int:
+    from app.backup import BackupError, backup, restore
+    from app.config import get_settings
+
+    url = get_settings().sqlalchemy_url
+    try:
+        if command == "backup":
+            size = backup(url, path)
+            print(f"backed up {url} to {path} ({size} bytes)")
+        else:
+            revision = restore(url, path)
+            print(f"restored {path} (schema {revision}) into {url}, migrated to the current schema")
+    except BackupError as exc:
+        raise UsageError(str(exc)) from None
+    return 0
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     args_list = list(sys.argv[1:] if argv is None else argv)
     if args_list[:1] == ["sim-rover"]:
@@ -173,6 +196,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                 return serve(host=args.host, port=args.port)
             except TokenError as exc:
                 raise UsageError(str(exc)) from None
+        if args.command in ("backup", "restore"):
+            return _backup(args.command, args.path)
         from app.bench import run_bench
 
         return run_bench(quick=args.quick, seeds=args.seeds, markdown=args.markdown)

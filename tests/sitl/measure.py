@@ -51,10 +51,11 @@ def fields() -> dict[str, tuple[list[str], tuple[int, int], tuple[int, int], flo
 
 
 class Readers:
-    """N clients reading the API in a loop (the dashboard's reads), counting failures."""
+    """N clients reading the API as dashboards do (a read every ``every`` seconds each,
+    cycling through the pages' reads), counting failures and latencies."""
 
-    def __init__(self, url: str, field_id: int, n: int) -> None:
-        self.url, self.field_id, self.n = url, field_id, n
+    def __init__(self, url: str, field_id: int, n: int, every: float = 0.5) -> None:
+        self.url, self.field_id, self.n, self.every = url, field_id, n, every
         self.stop = threading.Event()
         self.ok = self.failed = 0
         self.latencies: list[float] = []
@@ -80,6 +81,7 @@ class Readers:
                 self.latencies.append(time.monotonic() - began)
                 self.ok, self.failed = self.ok + ok, self.failed + (not ok)
                 k += 1
+                self.stop.wait(max(self.every - (time.monotonic() - began), 0.0))
 
     def __enter__(self) -> Readers:
         for t in self.threads:
