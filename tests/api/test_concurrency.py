@@ -63,3 +63,42 @@ def test_forty_uploads_at_once_are_all_stored(tmp_path: Path) -> None:
             assert "database is locked" not in server.log.read_text()
     finally:
         server.stop()
+
+
+def test_thirty_dashboards_following_a_job_leave_the_pool_for_everyone_else(
+    tmp_path: Path,
+) -> None:
+    # A stream holds no database connection while it waits (the request's session closes
+    # when the route returns), so followers cannot exhaust the pool (5 + 10 overflow).
+    server = Server(tmp_path, free_port(), FIELDANT_WORKERS="1", FIELDANT_DEMO_FIELD="false")
+    server.start()
+    try:
+        with server.client() as api:
+            field = api.post("/api/fields", json={"name": "plot", "grid": FARM}).json()
+            plan = {"start": [0, 2], "target": [6, 11], "colony": {"ants": 200, "iterations": 300}}
+            job = api.post(f"/api/fields/{field['id']}/plans", json=plan).json()["job"]
+
+            def follow(_: int) -> list[str]:
+                events = []
+                with api.stream("GET", f"/api/jobs/{job['id']}/events", timeout=120) as r:
+                    assert r.status_code == 200
+                    for line in r.iter_lines():
+                        if line.startswith("event: "):
+                            events.append(line[7:])
+                            if line == "event: end":
+                                break
+                return events
+
+            def read(k: int) -> int:
+                url = ["/api/fields", f"/api/fields/{field['id']}", f"/api/jobs/{job['id']}"]
+                return api.get(url[k % 3]).status_code
+
+            with ThreadPoolExecutor(max_workers=60) as pool:
+                followers = [pool.submit(follow, k) for k in range(30)]
+                reads = list(pool.map(read, range(150)))
+                streams = [f.result(timeout=180) for f in followers]
+            assert set(reads) == {200}
+            assert all(s[-1] == "end" and "progress" in s for s in streams)
+            assert "QueuePool" not in server.log.read_text()
+    finally:
+        server.stop()
