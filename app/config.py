@@ -48,6 +48,9 @@ class Settings(BaseSettings):
     log_level: str = "info"
     max_upload_mb: float = Field(default=20.0, gt=0, le=1024)
     demo_field: bool = True
+    # drivable cells x ants x iterations x rounds; about 5e7 a second on one core
+    max_plan_work: float = Field(default=5e10, gt=0)
+    job_timeout_s: float = Field(default=3600.0, gt=0)
     progress_interval_s: float = Field(default=0.25, gt=0, le=10)
 
     @property

@@ -96,7 +96,11 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         if settings.demo_field:
             _demo_field(settings, factory)
         pool = LocalWorkerPool(
-            settings.sqlalchemy_url, factory, settings.workers, settings.progress_interval_s
+            settings.sqlalchemy_url,
+            factory,
+            settings.workers,
+            settings.progress_interval_s,
+            timeout_s=settings.job_timeout_s,
         )
         pool.start()
         cpu = CpuPool(settings.cpu_workers)

@@ -11,6 +11,7 @@ from __future__ import annotations
 import logging
 import multiprocessing
 import threading
+import time
 from multiprocessing.context import ForkServerContext
 from multiprocessing.process import BaseProcess
 
@@ -41,12 +42,15 @@ class LocalWorkerPool:
         workers: int,
         progress_interval: float = 0.25,
         poll_s: float = 0.5,
+        timeout_s: float = 3600.0,
     ) -> None:
         self.db_url = db_url
         self.factory = factory
         self.workers = workers
         self.progress_interval = progress_interval
         self.poll_s = poll_s
+        self.timeout_s = timeout_s
+        self._began: dict[int, float] = {}
         self._ctx = _context()
         self._running: dict[int, tuple[BaseProcess, int]] = {}  # job id: (worker, attempt)
         self._wake = threading.Event()
@@ -92,10 +96,26 @@ class LocalWorkerPool:
 
     def _reap(self) -> None:
         for job_id, (proc, attempt) in list(self._running.items()):
+            late = time.monotonic() - self._began.get(job_id, time.monotonic()) > self.timeout_s
+            if proc.is_alive() and late:
+                proc.kill()  # a wall-clock limit per job: the machine is shared
+                proc.join(timeout=10)
+                with session_scope(self.factory) as s:
+                    s.execute(
+                        update(Job)
+                        .where(Job.id == job_id, Job.state == RUNNING, Job.attempts == attempt)
+                        .values(
+                            state=FAILED,
+                            finished_at=utcnow(),
+                            error=f"the job ran longer than the {self.timeout_s:g} s limit "
+                            "(FIELDANT_JOB_TIMEOUT_S): use fewer ants, iterations or rounds",
+                        )
+                    )
             if proc.is_alive():
                 continue
             proc.join()
             del self._running[job_id]
+            self._began.pop(job_id, None)
             code = proc.exitcode
             with session_scope(self.factory) as s:
                 how = f"signal {-code}" if code is not None and code < 0 else f"exit code {code}"
@@ -126,5 +146,6 @@ class LocalWorkerPool:
             )
             proc.start()
             self._running[job_id] = (proc, attempt)
+            self._began[job_id] = time.monotonic()
             with session_scope(self.factory) as s:
                 s.execute(update(Job).where(Job.id == job_id).values(worker_pid=proc.pid))

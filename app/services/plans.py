@@ -51,6 +51,14 @@ def create(
     if start == target:
         raise InvalidInput(f"start and target are the same cell {start}")
     require_reachable(grid, start, target)
+    work = int(grid.traversable.sum()) * data.colony.ants * data.colony.iterations * data.rounds
+    if work > settings.max_plan_work:
+        raise InvalidInput(
+            f"this plan is {work:.2g} units of work (drivable cells x ants x iterations x "
+            f"rounds), over the server's limit of {settings.max_plan_work:.2g} (about "
+            f"{settings.max_plan_work / 5e7 / 60:.0f} minutes): use fewer ants, iterations "
+            "or rounds"
+        )
     params = data.model_dump(exclude={"start", "target", "rounds", "algorithm", "seed"})
     params |= {
         "speed": settings.rover_speed_m_s,

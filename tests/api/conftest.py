@@ -34,6 +34,7 @@ def settings(tmp_path: Path) -> Settings:
         api_token=TOKEN,
         progress_interval_s=0.05,
         rover_url=None,
+        max_plan_work=1e15,  # the job tests need plans that run until cancelled
     )
 
 

@@ -163,3 +163,12 @@ def test_csv_rows_and_geojson_features_are_bounded(monkeypatch: pytest.MonkeyPat
     doc = {"type": "FeatureCollection", "features": [point] * 3}
     with pytest.raises(InvalidInput, match="3 features; at most 2"):
         geojson.rasterise(json.dumps(doc), 1.0)
+
+
+def test_a_plan_beyond_the_work_limit_is_refused_before_it_is_queued(api: TestClient) -> None:
+    big = api.post("/api/fields", json={"name": "big", "grid": ["." * 500] * 500}).json()
+    body = {"start": [0, 0], "target": [499, 499], "rounds": 20}
+    body["colony"] = {"ants": 1000, "iterations": 1000}
+    r = api.post(f"/api/fields/{big['id']}/plans", json=body)
+    assert r.status_code == 422 and "over the server's limit" in r.json()["detail"]
+    assert api.get(f"/api/fields/{big['id']}/plans").json() == []

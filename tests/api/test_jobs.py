@@ -2,6 +2,7 @@ import json
 import os
 import signal
 import time
+from pathlib import Path
 
 from fastapi.testclient import TestClient
 
@@ -138,3 +139,28 @@ def test_a_worker_whose_job_was_claimed_again_stops_and_writes_nothing(
     again = client.get(f"/api/jobs/{job_id}").json()
     assert again["done"] == stalled["done"] and again["state"] == "running"
     assert client.get(f"/api/plans/{plan['id']}").json()["results"] in (None, [])
+
+
+def test_a_job_over_the_time_limit_is_stopped_and_says_why(tmp_path: Path) -> None:
+    from app.config import Settings
+    from app.main import create_app
+
+    from .conftest import TOKEN
+
+    settings = Settings(
+        data_dir=tmp_path,
+        workers=1,
+        demo_field=False,
+        api_token=TOKEN,
+        rover_url=None,
+        max_plan_work=1e15,
+        job_timeout_s=2.0,
+    )
+    with TestClient(create_app(settings)) as c:
+        c.headers["Authorization"] = f"Bearer {TOKEN}"
+        f = make_field(c, grid=["." * 60] * 60)
+        job = c.post(f"/api/fields/{f['id']}/plans", json=LONG).json()["job"]
+        began = time.monotonic()
+        done = wait_job(c, job["id"], timeout=30)
+        assert done["state"] == "failed" and "longer than the 2 s limit" in done["error"]
+        assert time.monotonic() - began < 10
