@@ -13,7 +13,7 @@ from fastapi.responses import JSONResponse
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
 from app.errors import AppError, TooLarge, Unauthorized
-from planner import CellError, NoPathError, PlannerError
+from planner import CellError, NoPathError, PlannerError, SearchError
 
 _HTTP_TYPES = {400: "bad_request", 404: "not_found", 405: "method_not_allowed"}
 
@@ -73,6 +73,8 @@ def _planner_type(exc: PlannerError) -> str:
         return "no_path"
     if isinstance(exc, CellError):
         return "bad_cell"
+    if isinstance(exc, SearchError):
+        return "search_failed"
     return "invalid_input"
 
 

@@ -28,6 +28,7 @@ from planner.errors import (
     ParameterError,
     PlanCancelled,
     PlannerError,
+    SearchError,
 )
 from planner.factors import MapFactors, lookahead_side, map_factors, move_weights
 from planner.georef import GeoReference
@@ -80,6 +81,7 @@ __all__ = [
     "PlannerError",
     "Progress",
     "RoundResult",
+    "SearchError",
     "corridor_shortest_path",
     "drought_grid",
     "drought_truth",

@@ -15,7 +15,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from planner import _kernels
-from planner.errors import ParameterError, PlanCancelled
+from planner.errors import ParameterError, PlanCancelled, SearchError
 from planner.grid import Cell, FieldGrid
 from planner.optimal import corridor_shortest_path
 
@@ -197,7 +197,7 @@ def run_colony(
             raise PlanCancelled(f"cancelled after iteration {it + 1} of {params.iterations}")
 
     if best_flat is None:
-        raise ParameterError(
+        raise SearchError(
             f"no ant reached target {tuple(target)} in {params.iterations} iterations of "
             f"{params.ants} ants; raise ants or iterations"
         )

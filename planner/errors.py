@@ -13,6 +13,7 @@ __all__ = [
     "ParameterError",
     "PlanCancelled",
     "PlannerError",
+    "SearchError",
     "TurnError",
 ]
 
@@ -43,6 +44,11 @@ class TurnError(NoPathError):
     def __init__(self, message: str, cell: tuple[int, int]) -> None:
         super().__init__(message)
         self.cell = cell
+
+
+class SearchError(PlannerError):
+    """The colony found no path although one exists: not bad input, too little search
+    (raise ants or iterations)."""
 
 
 class PlanCancelled(PlannerError):

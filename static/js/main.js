@@ -294,7 +294,7 @@ async function showPlan(id) {
 function showRound() {
   const plan = state.plan;
   const results = plan?.results;
-  $("upload-mission").disabled = !results;
+  $("upload-mission").disabled = !results || Boolean(state.rover?.recording);
   if (!results) {
     $("metrics").textContent = plan ? `Plan #${plan.id} is ${plan.status}.` : "";
     return;
@@ -410,6 +410,8 @@ function showRover(s) {
   const running = s.recording || (state.mission && state.mission.state === "running");
   $("start-mission").disabled = !(state.mission && state.mission.state === "uploaded" && s.connected);
   $("stop-mission").disabled = !running;
+  // One mission at a time: the server refuses an upload while one runs.
+  $("upload-mission").disabled = running || !state.plan?.results;
   if (state.wasRecording && !s.recording && state.mission) awaitEnd(state.mission.id);
   state.wasRecording = s.recording;
 }

@@ -108,6 +108,15 @@ def test_map_to_plan_to_rover_to_recorded_cruise(
         f"JSON.stringify(window.fieldantMap.layers.rover) !== {before!r}", timeout=10_000
     )
     shot(page, "rover-driving")
+    # A page opened while the mission runs (another tab, a tablet) can stop it, and
+    # cannot upload another.
+    other = page.context.new_page()
+    other.goto("/")
+    other.wait_for_selector("#field-list li")
+    other.wait_for_function("!document.getElementById('stop-mission').disabled", timeout=10_000)
+    assert other.is_disabled("#upload-mission")
+    assert "part " in other.text_content("#rover-state")
+    other.close()
     page.wait_for_function(
         "document.getElementById('cruise-list').textContent.includes('driven complete')",
         timeout=120_000,
