@@ -1,7 +1,7 @@
 """FieldAnt's planner: a Bayesian ant colony for precision-irrigation cruises.
 
 A pure numerical library (numpy, scipy, numba); it knows nothing of HTTP or SQL. See
-``PLANNER.md`` for the algorithm and ``docs/planner.md`` for the design.
+``docs/PLANNER.md`` for the algorithm and ``docs/planner.md`` for the design.
 
 >>> from planner import parse_text, plan
 >>> field = parse_text("S.c\\nc#c\\nc.T")

@@ -1,6 +1,6 @@
 """One colony run: ants walk, pheromone evaporates and is deposited, the best path wins.
 
-PLANNER.md sections 4-5. The per-map work (move weights ``eta``) is done by the caller in
+docs/PLANNER.md sections 4-5. The per-map work (move weights ``eta``) is done by the caller in
 numpy; the ants' walks run in the compiled loops of `planner._kernels`.
 """
 
@@ -27,7 +27,7 @@ Progress = Callable[[int, int, float], "bool | None"]
 
 @dataclass(frozen=True)
 class ColonyParams:
-    """Colony parameters with the defaults of PLANNER.md; every value is range-checked."""
+    """Colony parameters with the defaults of docs/PLANNER.md; every value is range-checked."""
 
     ants: int = 100
     iterations: int = 100
@@ -164,7 +164,7 @@ def run_colony(
         tau *= 1.0 - params.rho
         if arrived.any():
             # Local search: the iteration's best path becomes the shortest path in its
-            # corridor before it deposits (PLANNER.md section 5).
+            # corridor before it deposits (docs/PLANNER.md section 5).
             ib = int(np.argmin(costs))
             key = paths[ib, : sizes[ib]].tobytes()
             if key not in improved_cache:

@@ -1,4 +1,4 @@
-"""Multi-round planning: the state tables carried between cruises (PLANNER.md 2 and 6).
+"""Multi-round planning: the state tables carried between cruises (docs/PLANNER.md 2 and 6).
 
 `plan` runs one colony per round. After each round the cells sprayed from its path count
 as visited, the readings it took update the drought map, and the "maximum risk" rule
@@ -49,7 +49,7 @@ FloatGrid = NDArray[np.float64]
 
 @dataclass(frozen=True)
 class PlanParams:
-    """Everything that shapes a plan besides the map, with PLANNER.md's defaults."""
+    """Everything that shapes a plan besides the map, with docs/PLANNER.md's defaults."""
 
     colony: ColonyParams = field(default_factory=ColonyParams)
     irrigation: IrrigationParams = field(default_factory=IrrigationParams)
@@ -99,7 +99,7 @@ class FieldState:
 
 
 def drought_grid(field: FieldGrid, state: FieldState, idw_radius: float = 5.0) -> FloatGrid:
-    """Drought index D of every cell from the readings (PLANNER.md section 2).
+    """Drought index D of every cell from the readings (docs/PLANNER.md section 2).
 
     A cell's own latest reading wins; an unexplored cell without one is assumed driest
     (D = 1, "maximum risk"); the others take the 1/d^2-weighted mean of readings within
@@ -140,7 +140,7 @@ def drought_truth(field: FieldGrid, seed: int | None = 0, noise: float = 0.08) -
 
 @dataclass(frozen=True)
 class RoundResult:
-    """One cruise: its path, metrics (PLANNER.md section 8) and convergence curve."""
+    """One cruise: its path, metrics (docs/PLANNER.md section 8) and convergence curve."""
 
     round: int
     path: NDArray[np.int64]

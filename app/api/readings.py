@@ -82,7 +82,7 @@ def _drought(session: SessionDep, field_id: int) -> tuple[np.ndarray, np.ndarray
 
 @router.get("/drought")
 def drought(session: SessionDep, field_id: int) -> DroughtGrid:
-    """The current drought index of every cell (PLANNER.md section 2)."""
+    """The current drought index of every cell (docs/PLANNER.md section 2)."""
     d, _, measured = _drought(session, field_id)
     return DroughtGrid(
         rows=d.shape[0],

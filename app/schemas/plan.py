@@ -10,7 +10,7 @@ from app.schemas.job import JobRead
 
 
 class ColonySettings(Strict):
-    """Colony parameters (PLANNER.md defaults)."""
+    """Colony parameters (docs/PLANNER.md defaults)."""
 
     ants: Annotated[int, Field(ge=1, le=1000)] = 100
     iterations: Annotated[int, Field(ge=1, le=1000)] = 100

@@ -1,6 +1,6 @@
 """A plain per-ant Python implementation of the colony: the oracle for small maps.
 
-It follows PLANNER.md sections 3-5 one cell and one ant at a time, with no numpy in its
+It follows docs/PLANNER.md sections 3-5 one cell and one ant at a time, with no numpy in its
 loops, and draws from the generator in the same order as `planner._kernels`, so that for
 the same ``eta`` and seed it must find the very same paths. Two parts are shared on
 purpose, and documented here so nobody mistakes them for independent checks:
@@ -32,7 +32,7 @@ def legal(field: FieldGrid, r: int, c: int, d: int) -> bool:
 
 
 def square(rows: int, cols: int, j: tuple[int, int], d: int, side: int) -> list[tuple[int, int]]:
-    """In-grid cells of FW(j) for a move in direction d (PLANNER.md section 3)."""
+    """In-grid cells of FW(j) for a move in direction d (docs/PLANNER.md section 3)."""
     dr, dc = DIRS[d]
 
     def along(x: int, step: int) -> range:
