@@ -61,7 +61,7 @@ def _rover_link(settings: Settings, factory: sessionmaker[Session]) -> RoverLink
 
     with factory() as s:
         live = missions.latest_live(session=s)
-        resume = missions.active_of(live) if live is not None else None
+        resume = missions.active_of(session=s, mission=live) if live is not None else None
     assert settings.rover_url is not None
     return RoverLink(
         settings.rover_url,

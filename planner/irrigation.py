@@ -3,7 +3,10 @@
 Every crop cell within ``spray_radius`` of the path is watered once, from the first path
 step that reaches it, with ``cell_area * litres_per_m2 * D`` litres (none below
 ``dry_threshold``). When the tank cannot cover a step, the rover sprays what it has, drives
-to the nearest traversable cell beside water, refills, comes back and sprays the rest.
+to the nearest refill point, refills, comes back and sprays the rest. A refill point is
+within ``refill_reach`` metres of water (the hose) but ``refill_clearance`` metres clear of
+it and of obstacles: a PX4 rover brakes past its stop and creeps while it stands, and
+next to the water that put it in the pond (farm SITL run: 2 m in, for the whole refill).
 
 The rover drives at one cruise speed (a PX4 rover cannot start below about 0.8 m/s, so
 water cannot come from creeping): the pump runs at the share of its full flow that
@@ -19,9 +22,10 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy import ndimage
 from scipy.sparse.csgraph import dijkstra
 
-from planner.clearance import room_to_turn
+from planner.clearance import clearance_at, room_to_turn
 from planner.errors import ParameterError
 from planner.grid import CROP, DIRECTIONS, WATER, FieldGrid
 from planner.optimal import grid_graph
@@ -50,11 +54,14 @@ class IrrigationParams:
     speed: float = 1.0
     refill_seconds: float = 60.0
     turn_room: float = 2.25
+    refill_reach: float = 3.0
+    refill_clearance: float = 1.25
 
     def __post_init__(self) -> None:
         for f in fields(self):
             value = getattr(self, f.name)
-            lo = 0.0 if f.name in ("dry_threshold", "refill_seconds", "turn_room") else 1e-9
+            at_least_zero = ("dry_threshold", "refill_seconds", "turn_room", "refill_clearance")
+            lo = 0.0 if f.name in at_least_zero else 1e-9
             hi = 1.0 if f.name == "dry_threshold" else 1e6
             if not (isinstance(value, int | float) and math.isfinite(value) and lo <= value <= hi):
                 raise ParameterError(f"{f.name} must be in [{lo:g}, {hi:g}], got {value!r}")
@@ -131,22 +138,34 @@ def _first_reach(
 
 
 def _refill_routes(
-    field: FieldGrid, turn_room: float, avoid: frozenset[int] = frozenset()
+    field: FieldGrid, params: IrrigationParams, avoid: frozenset[int] = frozenset()
 ) -> tuple[NDArray[np.float64], NDArray[np.int32]] | None:
     """Distance and predecessor towards the nearest refill point.
 
-    A refill point is a traversable cell next to water with room for a circle of
-    ``turn_room`` metres through it, so that the rover can turn round after refilling.
+    A refill point is a traversable cell within ``refill_reach`` metres of water,
+    ``refill_clearance`` metres clear of non-drivable ground, with room for a circle of
+    ``turn_room`` metres through it (the rover turns round after refilling). Where no
+    cell is that clear, cells beside the water serve.
     """
     rows, cols = field.shape
-    water = np.pad(field.terrain == WATER, 1)
-    beside = np.zeros((rows, cols), dtype=bool)
-    for dr, dc in DIRECTIONS:
-        beside |= water[1 + dr : 1 + dr + rows, 1 + dc : 1 + dc + cols]
-    sources = np.flatnonzero(beside & field.traversable)
+    water = field.terrain == WATER
+    if not water.any():
+        return None
+    reach = ndimage.distance_transform_edt(~water) * field.cell_size <= params.refill_reach
+    rr, cc = np.nonzero(reach & field.traversable)
+    clear = clearance_at(field, rr.astype(np.float64), cc.astype(np.float64))
+    ok = clear >= params.refill_clearance
+    if not ok.any():  # a tight pond: the cells next to it
+        padded = np.pad(water, 1)
+        beside = np.zeros((rows, cols), dtype=bool)
+        for dr, dc in DIRECTIONS:
+            beside |= padded[1 + dr : 1 + dr + rows, 1 + dc : 1 + dc + cols]
+        ok = beside[rr, cc]
+    sources = rr[ok] * cols + cc[ok]
     sources = sources[~np.isin(sources, list(avoid))]
-    if sources.size and turn_room > 0:
-        sources = sources[room_to_turn(field, np.stack(np.divmod(sources, cols), 1), turn_room)]
+    if sources.size and params.turn_room > 0:
+        cells = np.stack(np.divmod(sources, cols), 1)
+        sources = sources[room_to_turn(field, cells, params.turn_room)]
     if sources.size == 0:
         return None
     dist, pred, _ = dijkstra(
@@ -176,7 +195,7 @@ def irrigation_plan(
     volume = np.where(dryness >= p.dry_threshold, cell_area * p.litres_per_m2 * dryness, 0.0)
     need = np.bincount(first, weights=volume, minlength=len(path))
     avoid = frozenset(r * cols + c for r, c in avoid_refills)
-    routes = _refill_routes(field, p.turn_room, avoid) if need.sum() > p.tank_litres else None
+    routes = _refill_routes(field, p, avoid) if need.sum() > p.tank_litres else None
 
     out_cells: list[int] = []
     out_litres: list[float] = []

@@ -94,40 +94,35 @@ class LocalWorkerPool:
             self._wake.wait(self.poll_s)
             self._wake.clear()
 
+    def _fail(self, job_id: int, attempt: int, error: str) -> None:
+        """Mark the job failed, if it is still this run's (see `app.jobs.worker`)."""
+        with session_scope(self.factory) as s:
+            s.execute(
+                update(Job)
+                .where(Job.id == job_id, Job.state == RUNNING, Job.attempts == attempt)
+                .values(state=FAILED, finished_at=utcnow(), error=error)
+            )
+
     def _reap(self) -> None:
         for job_id, (proc, attempt) in list(self._running.items()):
             late = time.monotonic() - self._began.get(job_id, time.monotonic()) > self.timeout_s
             if proc.is_alive() and late:
                 proc.kill()  # a wall-clock limit per job: the machine is shared
                 proc.join(timeout=10)
-                with session_scope(self.factory) as s:
-                    s.execute(
-                        update(Job)
-                        .where(Job.id == job_id, Job.state == RUNNING, Job.attempts == attempt)
-                        .values(
-                            state=FAILED,
-                            finished_at=utcnow(),
-                            error=f"the job ran longer than the {self.timeout_s:g} s limit "
-                            "(FIELDANT_JOB_TIMEOUT_S): use fewer ants, iterations or rounds",
-                        )
-                    )
+                self._fail(
+                    job_id,
+                    attempt,
+                    f"the job ran longer than the {self.timeout_s:g} s limit "
+                    "(FIELDANT_JOB_TIMEOUT_S): use fewer ants, iterations or rounds",
+                )
             if proc.is_alive():
                 continue
             proc.join()
             del self._running[job_id]
             self._began.pop(job_id, None)
             code = proc.exitcode
-            with session_scope(self.factory) as s:
-                how = f"signal {-code}" if code is not None and code < 0 else f"exit code {code}"
-                s.execute(
-                    update(Job)
-                    .where(Job.id == job_id, Job.state == RUNNING, Job.attempts == attempt)
-                    .values(
-                        state=FAILED,
-                        finished_at=utcnow(),
-                        error=f"the worker process died ({how}) before finishing the job",
-                    )
-                )
+            how = f"signal {-code}" if code is not None and code < 0 else f"exit code {code}"
+            self._fail(job_id, attempt, f"the worker process died ({how}) before finishing the job")
 
     def _fill(self) -> None:
         while len(self._running) < self.workers and not self._stop.is_set():

@@ -1,15 +1,17 @@
 """Keeping a PX4 rover on its route: how far it strayed, and the rest of a part to resend.
 
 PX4's rover (SIH Ackermann, SITL) sometimes overshoots a waypoint outside its acceptance
-radius and then drives straight on for good (a farm run ended 390 m off the field). The
-link watches the distance from the rover to the part it drives; past a few metres it
-holds the rover and sends the rest of the part again, starting where the rover stands.
+radius and then drives straight on for good (a farm run ended 390 m off the field, an
+orchard run drove through the pond). The link watches the distance from the rover to
+the part it drives, and how deep it is inside water, obstacles or beyond the field's
+edge (`KeepOut`); past either limit it holds the rover and sends the rest of the part
+again, starting where the rover stands.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import replace
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -20,8 +22,24 @@ from app.rover.protocol import (
     NAV_WAYPOINT,
     MissionItemSpec,
 )
+from planner import FieldGrid, GeoReference
+from planner.clearance import clearance_at
 
 _M_PER_DEG = 111_320.0
+
+
+@dataclass(frozen=True)
+class KeepOut:
+    """The field's non-drivable ground (water, obstacles, beyond the edge)."""
+
+    field: FieldGrid
+    georef: GeoReference
+
+    def depth(self, lat: float, lon: float) -> float:
+        """Metres inside non-drivable ground at ``lat, lon`` (0 on drivable ground)."""
+        r, c = self.georef.latlon_to_grid([lat], [lon])
+        clear = clearance_at(self.field, np.asarray(r) - 0.5, np.asarray(c) - 0.5)
+        return float(max(-clear[0], 0.0))
 
 
 def distance_to_route(lat: float, lon: float, items: list[MissionItemSpec]) -> float:

@@ -99,6 +99,7 @@ class RoverLink:
         lost_timeout_s: float = 30.0,
         confirm_timeout_s: float = 8.0,
         off_route_m: float = 3.0,
+        keep_out_m: float = 0.5,
         pump: PumpWiring | None = None,
         resume: ActiveMission | None = None,
     ) -> None:
@@ -108,6 +109,7 @@ class RoverLink:
         self.lost_timeout_s = lost_timeout_s
         self.confirm_timeout_s = confirm_timeout_s
         self.off_route_m = off_route_m
+        self.keep_out_m = keep_out_m
         self.pump = pump or PumpWiring()
         self._resume = resume
         self._state = RoverState(url=url)
@@ -315,11 +317,13 @@ class RoverLink:
         if self._current.get("state") != 3 or self._get("mode") != "MISSION":
             return
         off = distance_to_route(lat, lon, self._on_vehicle)
-        if off > self.off_route_m:
+        keep_out = self.active.keep_out if self.active is not None else None
+        deep = keep_out.depth(lat, lon) if keep_out is not None else 0.0
+        if off > self.off_route_m or deep > self.keep_out_m:
             rec.recovering = True
-            self._hold_task = self._loop.create_task(self._recover(rec, off))
+            self._hold_task = self._loop.create_task(self._recover(rec, off, deep))
 
-    async def _recover(self, rec: Recording, off: float) -> None:
+    async def _recover(self, rec: Recording, off: float, deep: float = 0.0) -> None:
         from mavsdk.plugins.mission_raw import MissionRawError
 
         seq = self._current.get("seq", 0)
@@ -332,9 +336,11 @@ class RoverLink:
                 )
                 return
             log.warning(
-                "rover %.1f m off its route, heading for item %d of part %d: holding it and "
-                "sending the rest of the part from where it stands",
+                "rover %.1f m off its route and %.1f m into water, obstacles or off the field, "
+                "heading for item %d of part %d: holding it and sending the rest of the part "
+                "from where it stands",
                 off,
+                deep,
                 seq,
                 rec.part + 1,
             )

@@ -60,6 +60,8 @@ class ActiveMission:
     parts: list[list[MissionItemSpec]]
     stops: list[Stop]
     running: bool = False
+    #: the field's non-drivable ground, for the route guard (`app.rover.guard.KeepOut`)
+    keep_out: Any = None
 
     def stop_after(self, part: int) -> Stop | None:
         return next((s for s in self.stops if s.part == part), None)

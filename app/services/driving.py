@@ -19,6 +19,7 @@ from app.models import Mission
 from app.models.mission import RUNNING, UPLOADED
 from app.rover.builder import BuiltMission
 from app.rover.link import RoverLink
+from app.rover.state import ActiveMission
 from app.services import missions, plans
 from app.work import CpuPool
 
@@ -87,9 +88,9 @@ async def upload(
     missions.check_start(built, link.snapshot(), settings.max_first_waypoint_m)
     report = await link.call(link.upload(built.parts[0]))
 
-    def record() -> Mission:
+    def record() -> tuple[Mission, ActiveMission]:
         with session_scope(factory) as s:
-            return missions.record_upload(
+            mission = missions.record_upload(
                 session=s,
                 plan=plan,
                 number=number,
@@ -97,9 +98,10 @@ async def upload(
                 url=link.url,
                 seconds=report.seconds,
             )
+            return mission, missions.active_of(session=s, mission=mission)
 
-    mission = await run_in_threadpool(record)
-    link.load(missions.active_of(mission))
+    mission, active = await run_in_threadpool(record)
+    link.load(active)
     return mission, built
 
 

@@ -18,11 +18,13 @@ from app.errors import Conflict, InvalidInput
 from app.models import Cruise, Mission, MissionSample, Plan, Reading
 from app.models.mission import ENDED, RUNNING, UPLOADED
 from app.rover.builder import BuiltMission, MissionError, MissionSettings, Stop, build_mission
+from app.rover.guard import KeepOut
 from app.rover.protocol import NAV_WAYPOINT, MissionItemSpec, checksum, distance_m
 from app.rover.state import ActiveMission, Sample
 from app.services import fields, plans
+from app.services.fields import georef_of, grid_of
 from planner import irrigated_mask
-from planner.clearance import clearance_at
+from planner.clearance import clearance_at, clearance_map
 from planner.vehicle import Vehicle
 
 ROVER_SENSOR = "rover"
@@ -152,13 +154,17 @@ def get(*, session: Session, mission_id: int) -> Mission:
     return get_or_404(session, Mission, mission_id, "mission")
 
 
-def active_of(mission: Mission) -> ActiveMission:
-    """What the rover link needs to know of a recorded mission."""
+def active_of(*, session: Session, mission: Mission) -> ActiveMission:
+    """What the rover link needs to know of a recorded mission (and of its field)."""
+    field = fields.get(session=session, field_id=mission.field_id)
+    grid = grid_of(field)
+    clearance_map(grid)  # computed here, not in the rover link's thread
     return ActiveMission(
         id=mission.id,
         parts=[[MissionItemSpec(**it) for it in part] for part in mission.parts],
         stops=[Stop(**s) for s in mission.stops],
         running=mission.state == RUNNING,
+        keep_out=KeepOut(grid, georef_of(field)),
     )
 
 

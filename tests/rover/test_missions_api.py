@@ -352,3 +352,40 @@ def test_a_rover_that_runs_off_its_route_is_put_back_on_it(stack: dict[str, Any]
     assert inside.all()  # without the guard it leaves the field and never comes back
     log = stack["server"].log.read_text()
     assert "off its route" in log
+
+
+def test_a_rover_running_into_keep_out_ground_is_held_at_once(tmp_path: Path) -> None:
+    """With the off-route limit out of the way, the field's own ground stops a runaway:
+    the rover is held once it is half a metre into water, obstacles or off the field."""
+    port = free_udp_port()
+    (tmp_path / "farm.txt").write_text("\n".join(FARM) + "\n")
+    server = Server(
+        tmp_path,
+        free_port(),
+        FIELDANT_ROVER_URL=f"udpin://127.0.0.1:{port}",
+        FIELDANT_ROVER_OFF_ROUTE_M="100",
+        **ENV,
+    )
+    server.start()
+    try:
+        with (
+            server.client() as api,
+            sim_rover(*rover_args(tmp_path, "--runaway-after", "3"), speedup=4, port=port),
+        ):
+            field, plan = planned_round(api)
+            wait_for(lambda: connected(api), 20, "the rover link")
+            mission = api.post(f"/api/plans/{plan['id']}/rounds/1/mission").json()
+            assert api.post(f"/api/missions/{mission['id']}/start").status_code == 200
+            done = wait_for(lambda: ended(api, mission["id"]), 120, "the mission to end")
+            assert done["state"] == "complete", done
+            cruise = api.get(f"/api/fields/{field['id']}/cruises").json()[-1]
+        grid = parse_text("\n".join(FARM))
+        track = np.array(cruise["extra"]["track"])
+        r, c = GeoReference(LAT0, LON0, 1.0).latlon_to_grid(track[:, 1], track[:, 2])
+        from planner.clearance import clearance_at
+
+        deepest = float(max(-clearance_at(grid, r - 0.5, c - 0.5).min(), 0.0))
+        assert 0.5 < deepest < 1.5  # it got in, and was held within a metre
+        assert "into water, obstacles or off the field" in server.log.read_text()
+    finally:
+        server.stop()

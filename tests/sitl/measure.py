@@ -17,8 +17,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import subprocess
-import sys
 import tempfile
 import threading
 import time
@@ -30,9 +28,9 @@ import numpy as np
 
 from planner import GeoReference, irrigated_mask, load_map, parse_text
 from planner.clearance import clearance_at
-from tests.e2e.conftest import ROOT, Server, free_port
+from tests.e2e.conftest import ROOT, Server
 from tests.sitl import test_px4_rover as sitl_test
-from tests.sitl.px4 import px4
+from tests.sitl.px4 import stack
 
 LAT0, LON0 = 20.0586, 110.3238
 
@@ -99,45 +97,9 @@ def run(
 ) -> dict[str, Any]:
     grid_rows, start, target, rotation = fields()[name]
     georef = GeoReference(LAT0, LON0, 1.0, rotation)
-    lat, lon = georef.cell_to_latlon([start[0]], [start[1]])
-    (work / "field.txt").write_text("\n".join(grid_rows) + "\n")
-    with (
-        px4(float(lat[0]), float(lon[0]), instance, work / "px4") as vehicle,
-        (work / "sensor.log").open("wb") as sensor_log,
-    ):
-        sensor = subprocess.Popen(
-            [
-                sys.executable,
-                "-m",
-                "app.cli",
-                "sim-sensor",
-                "--url",
-                f"udpin://127.0.0.1:{vehicle.payload_port}",
-                "--truth-map",
-                str(work / "field.txt"),
-                "--truth-georef",
-                f"{LAT0},{LON0},1,{rotation:g}",
-            ],
-            cwd=ROOT,
-            stdout=sensor_log,
-            stderr=subprocess.STDOUT,
-        )
-        server = Server(
-            work,
-            free_port(),
-            FIELDANT_ROVER_URL=f"udpin://127.0.0.1:{vehicle.api_port}",
-            FIELDANT_ROVER_TIMEOUT_S="30",
-            FIELDANT_DEMO_FIELD="false",
-            FIELDANT_LOG_LEVEL="info",
-        )
-        server.start()
-        try:
-            with server.client() as api:
-                return _drive(api, server, name, grid_rows, start, target, georef, readers, save)
-        finally:
-            server.stop()
-            sensor.terminate()
-            sensor.wait(timeout=10)
+    with stack(grid_rows, start, georef, instance, work) as (_vehicle, server):
+        with server.client() as api:
+            return _drive(api, server, name, grid_rows, start, target, georef, readers, save)
 
 
 def _wait(predicate: Any, timeout: float, what: str, every: float = 0.5) -> Any:

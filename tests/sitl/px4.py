@@ -15,13 +15,20 @@ import os
 import re
 import shutil
 import subprocess
+import sys
 import tempfile
 from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import pytest
+
+from planner import GeoReference
+
+if TYPE_CHECKING:
+    from tests.e2e.conftest import Server
 
 PUMP_PARAMS = "PWM_MAIN_FUNC3=301"  # servo 3 follows DO_SET_ACTUATOR (actuator set 1)
 
@@ -108,3 +115,52 @@ def px4(
         yield vehicle
     finally:
         subprocess.run(["kill", str(vehicle.pid)], check=False)
+
+
+@contextmanager
+def stack(
+    rows: list[str], start: tuple[int, int], georef: GeoReference, instance: int, data: Path
+) -> Iterator[tuple[Px4, Server]]:
+    """PX4 with home on ``start``, ``fieldant sim-sensor`` reading ``rows`` as the truth,
+    and ``fieldant serve`` linked to it (default settings), all stopped on exit."""
+    from tests.e2e.conftest import ROOT, Server, free_port
+
+    (data / "field.txt").write_text("\n".join(rows) + "\n")
+    lat, lon = georef.cell_to_latlon([start[0]], [start[1]])
+    truth = f"{georef.lat},{georef.lon},{georef.cell_size:g},{georef.rotation:g}"
+    with (
+        px4(float(lat[0]), float(lon[0]), instance, data / "px4") as vehicle,
+        (data / "sensor.log").open("wb") as sensor_log,
+    ):
+        sensor = subprocess.Popen(
+            [
+                sys.executable,
+                "-m",
+                "app.cli",
+                "sim-sensor",
+                "--url",
+                f"udpin://127.0.0.1:{vehicle.payload_port}",
+                "--truth-map",
+                str(data / "field.txt"),
+                "--truth-georef",
+                truth,
+            ],
+            cwd=ROOT,
+            stdout=sensor_log,
+            stderr=subprocess.STDOUT,
+        )
+        server = Server(
+            data,
+            free_port(),
+            FIELDANT_ROVER_URL=f"udpin://127.0.0.1:{vehicle.api_port}",
+            FIELDANT_ROVER_TIMEOUT_S="30",
+            FIELDANT_DEMO_FIELD="false",
+            FIELDANT_LOG_LEVEL="info",
+        )
+        server.start()
+        try:
+            yield vehicle, server
+        finally:
+            server.stop()
+            sensor.terminate()
+            sensor.wait(timeout=10)

@@ -9,8 +9,6 @@ off water and obstacles, the sensor's readings are stored, and the next plan bui
 
 from __future__ import annotations
 
-import subprocess
-import sys
 import time
 from collections.abc import Iterator
 from typing import Any
@@ -21,9 +19,8 @@ import pytest
 
 from planner import GeoReference, drought_truth, irrigated_mask, parse_text
 from planner.clearance import clearance_at
-from tests.e2e.conftest import ROOT, Server, free_port
 
-from .px4 import Px4, build_dir, px4
+from .px4 import Px4, build_dir, stack
 
 pytestmark = [pytest.mark.sitl, pytest.mark.slow]
 
@@ -61,46 +58,10 @@ def wait_for(predicate, timeout: float, what: str, every: float = 0.2):  # type:
 def sitl(tmp_path_factory: pytest.TempPathFactory) -> Iterator[dict[str, Any]]:
     build_dir()  # skip early without a build
     data = tmp_path_factory.mktemp("sitl")
-    (data / "field.txt").write_text("\n".join(FIELD) + "\n")
     georef = GeoReference(LAT0, LON0, 1.0)
-    lat, lon = georef.cell_to_latlon([START[0]], [START[1]])
-    with (
-        px4(float(lat[0]), float(lon[0]), INSTANCE, data / "px4") as vehicle,
-        (data / "sensor.log").open("wb") as sensor_log,
-    ):
-        sensor = subprocess.Popen(
-            [
-                sys.executable,
-                "-m",
-                "app.cli",
-                "sim-sensor",
-                "--url",
-                f"udpin://127.0.0.1:{vehicle.payload_port}",
-                "--truth-map",
-                str(data / "field.txt"),
-                "--truth-georef",
-                f"{LAT0},{LON0},1,0",
-            ],
-            cwd=ROOT,
-            stdout=sensor_log,
-            stderr=subprocess.STDOUT,
-        )
-        server = Server(
-            data,
-            free_port(),
-            FIELDANT_ROVER_URL=f"udpin://127.0.0.1:{vehicle.api_port}",
-            FIELDANT_ROVER_TIMEOUT_S="30",
-            FIELDANT_DEMO_FIELD="false",
-            FIELDANT_LOG_LEVEL="info",
-        )
-        server.start()
-        try:
-            with server.client() as api:
-                yield {"api": api, "px4": vehicle, "data": data, "server": server}
-        finally:
-            server.stop()
-            sensor.terminate()
-            sensor.wait(timeout=10)
+    with stack(FIELD, START, georef, INSTANCE, data) as (vehicle, server):
+        with server.client() as api:
+            yield {"api": api, "px4": vehicle, "data": data, "server": server}
 
 
 def ready(api: httpx.Client) -> dict[str, Any] | None:
