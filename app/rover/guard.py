@@ -24,6 +24,7 @@ from app.rover.protocol import (
 )
 from planner import FieldGrid, GeoReference
 from planner.clearance import clearance_at
+from planner.dubins import shortest
 
 _M_PER_DEG = 111_320.0
 
@@ -68,17 +69,70 @@ def distance_to_route(lat: float, lon: float, items: list[MissionItemSpec]) -> f
 
 
 def rest_of_part(
-    items: list[MissionItemSpec], seq: int, lat: float, lon: float
+    items: list[MissionItemSpec],
+    seq: int,
+    lat: float,
+    lon: float,
+    heading_deg: float | None = None,
+    turn_radius: float = 1.5,
 ) -> list[MissionItemSpec]:
     """The part from item ``seq`` (where the vehicle was heading) on, starting at a
-    waypoint where the rover stands, with the speed and pump settings then in force."""
-    before = items[: max(seq, 0)]
+    waypoint where the rover stands, with the speed and pump settings then in force.
+
+    With the rover's heading, a turn comes first: the tangent polygon of the Dubins curve
+    from the rover's pose onto the leg of the waypoint it missed, pump off (the rover
+    has usually overshot it: sent straight back at it, PX4 overshoots again)."""
+    seq = max(seq, 0)
+    target = next((k for k in range(seq, len(items)) if items[k].command == NAV_WAYPOINT), None)
+    start = target if target is not None else seq
+    before = items[:start]
     speed = next((it for it in reversed(before) if it.command == DO_CHANGE_SPEED), None)
     pump = next((it for it in reversed(before) if it.command == DO_SET_ACTUATOR), None)
+    off = next((it for it in items if it.command == DO_SET_ACTUATOR), None)
     first = next(it for it in items if it.command == NAV_WAYPOINT)
     here = replace(
         first, frame=FRAME_GLOBAL_RELATIVE_ALT_INT, x=round(lat * 1e7), y=round(lon * 1e7)
     )
-    rest = items[max(seq, 0) :]
-    head = [it for it in (speed, here, pump) if it is not None]
-    return [replace(it, seq=k, current=int(k == 0)) for k, it in enumerate([*head, *rest])]
+    turn: list[MissionItemSpec] = []
+    if heading_deg is not None and target is not None and math.isfinite(heading_deg):
+        turn = _turn_onto(items, target, here, lat, lon, heading_deg, turn_radius)
+    head = [it for it in (speed, here) if it is not None]
+    if turn and off is not None:
+        head += [off, *turn]
+    if pump is not None:
+        head.append(pump)
+    return [replace(it, seq=k, current=int(k == 0)) for k, it in enumerate([*head, *items[start:]])]
+
+
+def _turn_onto(
+    items: list[MissionItemSpec],
+    target: int,
+    template: MissionItemSpec,
+    lat: float,
+    lon: float,
+    heading_deg: float,
+    radius: float,
+) -> list[MissionItemSpec]:
+    east_per_deg = _M_PER_DEG * math.cos(math.radians(lat))
+
+    def local(it: MissionItemSpec) -> tuple[float, float]:
+        return ((it.x / 1e7 - lat) * _M_PER_DEG, (it.y / 1e7 - lon) * east_per_deg)
+
+    goal = local(items[target])
+    prev = next(
+        (items[k] for k in range(target - 1, -1, -1) if items[k].command == NAV_WAYPOINT), None
+    )
+    origin = local(prev) if prev is not None else (0.0, 0.0)
+    if math.hypot(goal[0] - origin[0], goal[1] - origin[1]) < 1e-3:
+        return []
+    leg = math.atan2(goal[1] - origin[1], goal[0] - origin[0])
+    curve = shortest((0.0, 0.0, math.radians(heading_deg)), (*goal, leg), radius)
+    corners = curve.polygon()[1:-1]
+    return [
+        replace(
+            template,
+            x=round((lat + float(n) / _M_PER_DEG) * 1e7),
+            y=round((lon + float(e) / east_per_deg) * 1e7),
+        )
+        for n, e in corners
+    ]

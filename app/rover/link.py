@@ -346,7 +346,7 @@ class RoverLink:
             )
             await self._hold_vehicle()
             lat, lon = self._get("lat"), self._get("lon")
-            part = rest_of_part(self._on_vehicle, seq, lat, lon)
+            part = rest_of_part(self._on_vehicle, seq, lat, lon, self._get("heading"))
             await self._transfer(part)
             rec.total = len(part)
             await self.mission.start_mission()

@@ -175,6 +175,7 @@ def _drive(
     if save is not None:
         detail = {"mission": mission, "cruise": cruise, "plan_round": result}
         (save / f"{name}.detail.json").write_text(json.dumps(detail))
+        (save / f"{name}.server.log").write_text(server.log.read_text(errors="replace"))
     lat_sorted = sorted(crowd.latencies)
     log = server.log.read_text(errors="replace")
     return {

@@ -1,0 +1,98 @@
+"""The route guard's geometry: distance to a part, and the rest of a part to resend."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from app.rover.guard import distance_to_route, rest_of_part
+from app.rover.protocol import (
+    DO_CHANGE_SPEED,
+    DO_SET_ACTUATOR,
+    FRAME_GLOBAL_RELATIVE_ALT_INT,
+    FRAME_MISSION,
+    NAV_WAYPOINT,
+    MissionItemSpec,
+)
+
+LAT, LON = 20.0, 110.0
+M_LAT = 1 / 111_320.0
+M_LON = 1 / (111_320.0 * math.cos(math.radians(LAT)))
+
+
+def wp(seq: int, north: float, east: float) -> MissionItemSpec:
+    return MissionItemSpec(
+        seq,
+        FRAME_GLOBAL_RELATIVE_ALT_INT,
+        NAV_WAYPOINT,
+        0,
+        1,
+        0.0,
+        0.5,
+        0.0,
+        math.nan,
+        round((LAT + north * M_LAT) * 1e7),
+        round((LON + east * M_LON) * 1e7),
+        0.0,
+    )
+
+
+def do(seq: int, command: int, value: float) -> MissionItemSpec:
+    p2 = value if command == DO_CHANGE_SPEED else math.nan
+    p1 = 1.0 if command == DO_CHANGE_SPEED else value
+    return MissionItemSpec(seq, FRAME_MISSION, command, 0, 1, p1, p2, -1.0, 0.0, 0, 0, 0.0)
+
+
+# Speed, pump off, start; pump 0.4 on the way east to 10 m; pump 0.8 on to 20 m.
+PART = [
+    do(0, DO_CHANGE_SPEED, 1.0),
+    do(1, DO_SET_ACTUATOR, -1.0),
+    wp(2, 0.0, 0.0),
+    do(3, DO_SET_ACTUATOR, 0.4),
+    wp(4, 0.0, 10.0),
+    do(5, DO_SET_ACTUATOR, 0.8),
+    wp(6, 0.0, 20.0),
+]
+
+
+def test_distance_to_the_part_is_to_its_nearest_leg() -> None:
+    assert distance_to_route(LAT + 3 * M_LAT, LON + 5 * M_LON, PART) == pytest.approx(3, abs=0.01)
+    assert distance_to_route(LAT, LON + 25 * M_LON, PART) == pytest.approx(5, abs=0.01)
+
+
+def test_the_rest_of_a_part_turns_the_rover_back_onto_the_leg_it_missed() -> None:
+    # Heading for item 4 (10 m east), the rover overshot it: 4 m north of 12 m east,
+    # facing north-east.
+    lat, lon = LAT + 4 * M_LAT, LON + 12 * M_LON
+    rest = rest_of_part(PART, 4, lat, lon, heading_deg=45.0)
+    assert [it.seq for it in rest] == list(range(len(rest)))
+    assert [it.current for it in rest] == [1] + [0] * (len(rest) - 1)
+    assert rest[0].command == DO_CHANGE_SPEED
+    assert (rest[1].x, rest[1].y) == (round(lat * 1e7), round(lon * 1e7))  # from here
+    assert rest[2].command == DO_SET_ACTUATOR and rest[2].param1 == -1.0  # pump off: turning
+    turn = [it for it in rest[3:] if it.command == NAV_WAYPOINT][:-2]
+    assert len(turn) >= 2  # a loop, not straight back at the missed waypoint
+    # Then the pump as planned for the leg into item 4, and the rest of the part.
+    k = 3 + len(turn)
+    assert rest[k].command == DO_SET_ACTUATOR and rest[k].param1 == 0.4
+    tail = [(it.command, it.param1, it.x, it.y) for it in rest[k + 1 :]]
+    assert tail == [(it.command, it.param1, it.x, it.y) for it in PART[4:]]
+    # The turn stays near the rover and the leg (within a few turning radii).
+    for it in turn:
+        north = (it.x / 1e7 - LAT) / M_LAT
+        east = (it.y / 1e7 - LON) / M_LON
+        assert -5 < north < 9 and 2 < east < 18
+
+
+def test_without_a_heading_the_rest_starts_straight_from_the_rover() -> None:
+    rest = rest_of_part(PART, 4, LAT, LON + 3 * M_LON)
+    assert [it.command for it in rest] == [
+        DO_CHANGE_SPEED,
+        NAV_WAYPOINT,
+        DO_SET_ACTUATOR,
+        NAV_WAYPOINT,
+        DO_SET_ACTUATOR,
+        NAV_WAYPOINT,
+    ]
+    assert rest[2].param1 == 0.4
