@@ -102,16 +102,6 @@ def run(
             return _drive(api, server, name, grid_rows, start, target, georef, readers, save)
 
 
-def _wait(predicate: Any, timeout: float, what: str, every: float = 0.5) -> Any:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        value = predicate()
-        if value:
-            return value
-        time.sleep(every)
-    raise SystemExit(f"timed out after {timeout:.0f} s waiting for {what}")
-
-
 def _drive(
     api: httpx.Client,
     server: Server,
@@ -137,10 +127,12 @@ def _drive(
     plan = api.post(
         f"/api/fields/{field['id']}/plans", json={"start": list(start), "target": list(target)}
     ).json()
-    _wait(lambda: api.get(f"/api/jobs/{plan['job']['id']}").json()["state"] == "done", 600, "plan")
+    sitl_test.wait_for(
+        lambda: api.get(f"/api/jobs/{plan['job']['id']}").json()["state"] == "done", 600, "plan"
+    )
     plan_s = time.monotonic() - planned_at
     result = api.get(f"/api/plans/{plan['id']}").json()["results"][0]
-    _wait(lambda: sitl_test.ready(api), 120, "PX4's link, GPS fix and home")
+    sitl_test.wait_for(lambda: sitl_test.ready(api), 120, "PX4's link, GPS fix and home")
     up = api.post(f"/api/plans/{plan['id']}/rounds/1/mission")
     if up.status_code != 201:
         raise SystemExit(f"upload refused: {up.status_code} {up.text}")
@@ -158,7 +150,7 @@ def _drive(
             m = api.get(f"/api/missions/{mission['id']}").json()
             return m if m["state"] != "running" else None
 
-        done = _wait(finished, 120 + 3 * mission["seconds"], "the mission to end")
+        done = sitl_test.wait_for(finished, 120 + 3 * mission["seconds"], "the mission to end")
         driven_s = time.monotonic() - began
     cruise = next(
         c
