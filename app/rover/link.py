@@ -331,8 +331,11 @@ class RoverLink:
             rec.recoveries += 1
             if rec.recoveries > 3:
                 await self._hold_vehicle()
+                log.warning("rover off its route a 4th time in part %d: stopping", rec.part + 1)
                 await self._finish(
-                    "interrupted", f"the rover left its route {rec.recoveries} times ({off:.0f} m)"
+                    "interrupted",
+                    f"the rover left its route {rec.recoveries} times in part {rec.part + 1} "
+                    f"({off:.0f} m off, {deep:.1f} m into water, obstacles or off the field)",
                 )
                 return
             log.warning(
@@ -730,6 +733,7 @@ class RoverLink:
                         return
                     await asyncio.sleep(1.0)
             rec.part += 1
+            rec.recoveries = 0  # the limit is per part
             self._set(part=rec.part + 1)
         finally:
             rec.advancing = False

@@ -91,7 +91,7 @@ class Recording:
     started: bool = False
     last_state: int = 0
     #: items of the part on the vehicle (its MISSION_CURRENT total), and the times the
-    #: rover was put back on its route (`app.rover.guard`)
+    #: rover was put back on its route in this part (`app.rover.guard`)
     total: int = 0
     recoveries: int = 0
     recovering: bool = False
