@@ -50,11 +50,12 @@ async def upload_mission(
         number=number,
         cpu=request.app.state.cpu,
     )
+    forecast = built.forecast()
     return MissionUploaded(
         **MissionRead.model_validate(mission).model_dump(),
-        distance_m=built.forecast()["metres"],
-        seconds=built.forecast()["seconds"],
-        litres=built.forecast()["litres"],
+        distance_m=forecast["metres"],
+        seconds=forecast["seconds"],
+        litres=forecast["litres"],
         verified=True,
     )
 

@@ -7,6 +7,7 @@ from dataclasses import asdict, dataclass, field
 from typing import Any
 
 from app.rover.builder import Stop
+from app.rover.guard import KeepOut
 from app.rover.protocol import MissionItemSpec
 
 # MAVLink MISSION_STATE (in MISSION_CURRENT)
@@ -60,8 +61,8 @@ class ActiveMission:
     parts: list[list[MissionItemSpec]]
     stops: list[Stop]
     running: bool = False
-    #: the field's non-drivable ground, for the route guard (`app.rover.guard.KeepOut`)
-    keep_out: Any = None
+    #: the field's non-drivable ground, for the route guard
+    keep_out: KeepOut | None = None
 
     def stop_after(self, part: int) -> Stop | None:
         return next((s for s in self.stops if s.part == part), None)

@@ -53,6 +53,21 @@ async def build(
 
     The routing runs in ``cpu`` (worker processes) when given: see `app.work`."""
     await _round_exists(factory, plan_id, number)
+    return await _build(
+        factory=factory, settings=settings, link=link, plan_id=plan_id, number=number, cpu=cpu
+    )
+
+
+async def _build(
+    *,
+    factory: Factory,
+    settings: Settings,
+    link: RoverLink | None,
+    plan_id: int,
+    number: int,
+    cpu: CpuPool | None,
+) -> tuple[Any, BuiltMission]:
+    """`build` once the round is known to exist."""
     state = link.snapshot() if link is not None else {}
     vehicle = link.vehicle if link is not None else None
 
@@ -82,7 +97,7 @@ async def upload(
 ) -> tuple[Mission, BuiltMission]:
     await _round_exists(factory, plan_id, number)
     link = require_link(link)
-    plan, built = await build(
+    plan, built = await _build(
         factory=factory, settings=settings, link=link, plan_id=plan_id, number=number, cpu=cpu
     )
     missions.check_start(built, link.snapshot(), settings.max_first_waypoint_m)
