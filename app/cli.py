@@ -10,10 +10,11 @@ import argparse
 import json
 import sys
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import NoReturn
 
+from app.limits import DEFAULT_SEED, LIMITS
 from planner import Cell, ColonyParams, FieldGrid, PlannerError, PlanParams, drought_truth, plan
 from planner.maps import BENCHMARK_MAPS, FARM_MAPS, bundled_map, bundled_maps, generate
 
@@ -45,6 +46,19 @@ def _positive_float(text: str) -> float:
     return value
 
 
+def _bounded(lo: int, hi: int) -> Callable[[str], int]:
+    def whole(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+        if not lo <= value <= hi:
+            raise argparse.ArgumentTypeError(f"expected {lo}..{hi}, got {value}")
+        return value
+
+    return whole
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="fieldant", description="Precision-irrigation planning for farm rovers.")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -58,10 +72,26 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--start", type=_cell, help="start cell ROW,COL (default: the map's S)")
     p.add_argument("--target", type=_cell, help="target cell ROW,COL (default: the map's T)")
-    p.add_argument("--rounds", type=int, default=1, help="cruises to plan (default 1)")
-    p.add_argument("--ants", type=int, default=100, help="ants per iteration (default 100)")
-    p.add_argument("--iterations", type=int, default=100, help="iterations (default 100)")
-    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    # The same limits and defaults as the API's plan request (app.limits).
+    p.add_argument(
+        "--rounds", type=_bounded(1, LIMITS.rounds), default=1, help="cruises to plan (default 1)"
+    )
+    p.add_argument(
+        "--ants", type=_bounded(1, LIMITS.ants), default=100, help="ants an iteration (default 100)"
+    )
+    p.add_argument(
+        "--iterations", type=_bounded(1, LIMITS.iterations), default=100, help="default 100"
+    )
+    p.add_argument(
+        "--seed", type=_bounded(0, LIMITS.seed), default=DEFAULT_SEED, help="seed (default 0)"
+    )
+    p.add_argument(
+        "--simulate-readings",
+        action="store_true",
+        help="give later rounds the readings a simulated sensor takes along earlier rounds "
+        "(without it, round N knows what the service knows: nothing is measured before a "
+        "cruise is driven)",
+    )
     p.add_argument("--algorithm", choices=["bayes", "classic"], default="bayes")
     p.add_argument("--cell-size", type=_positive_float, help="cell edge in metres")
     p.add_argument("--size", type=_cell, help="grid ROWS,COLS an image is scaled to")
@@ -140,7 +170,7 @@ def _plan(args: argparse.Namespace) -> int:
         algorithm=args.algorithm,
         params=params,
         seed=args.seed,
-        truth=drought_truth(field, args.seed),
+        truth=drought_truth(field, args.seed) if args.simulate_readings else None,
         callback=progress,
     )
     progress.finish()

@@ -6,7 +6,8 @@ import secrets
 from collections.abc import Iterator
 from typing import Annotated
 
-from fastapi import Depends, Header, Request
+from fastapi import Depends, Request
+from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
 from sqlalchemy.orm import Session
 
 from app.config import Settings
@@ -46,20 +47,26 @@ SessionDep = Annotated[Session, Depends(get_session, scope="function")]
 JobsDep = Annotated[JobBackend, Depends(get_jobs)]
 
 
+#: The OpenAPI security scheme of write endpoints; checking stays in `require_token`, so
+#: a missing header is our 401 body rather than the scheme's own.
+bearer = HTTPBearer(
+    auto_error=False,
+    scheme_name="token",
+    description="The server's API token (`fieldant serve` prints where it is kept).",
+)
+
+
 def require_token(
-    settings: SettingsDep, authorization: Annotated[str | None, Header()] = None
+    settings: SettingsDep,
+    credentials: Annotated[HTTPAuthorizationCredentials | None, Depends(bearer)] = None,
 ) -> None:
     """Write endpoints need ``Authorization: Bearer <token>`` when a token is configured."""
     if not settings.auth:
         return
     token = (settings.api_token or "").strip()
-    scheme, _, given = (authorization or "").partition(" ")
+    given = credentials.credentials.strip() if credentials is not None else ""
     # Bytes: compare_digest refuses non-ASCII text. No token configured never means open.
-    if (
-        not token
-        or scheme.lower() != "bearer"
-        or not secrets.compare_digest(given.strip().encode(), token.encode())
-    ):
+    if not token or not given or not secrets.compare_digest(given.encode(), token.encode()):
         raise Unauthorized(
             "this endpoint needs the API token: send 'Authorization: Bearer <token>' "
             f"(the server keeps it in {settings.token_file})"

@@ -11,6 +11,7 @@ from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
 from starlette.exceptions import HTTPException as StarletteHTTPException
+from starlette.routing import Match, Mount
 
 from app.errors import AppError, TooLarge, Unauthorized
 from planner import CellError, NoPathError, PlannerError, SearchError
@@ -104,12 +105,29 @@ def install_handlers(app: FastAPI) -> None:
         )
 
     @app.exception_handler(StarletteHTTPException)
-    async def _http(_request: Request, exc: StarletteHTTPException) -> JSONResponse:
+    async def _http(request: Request, exc: StarletteHTTPException) -> JSONResponse:
         # Routing (404, 405) and body parsing (400, e.g. JSON nested too deep).
         kind = _HTTP_TYPES.get(exc.status_code, "error")
-        return JSONResponse(
-            error_body(kind, str(exc.detail)), status_code=exc.status_code, headers=exc.headers
-        )
+        headers = exc.headers
+        detail = str(exc.detail)
+        if exc.status_code == 405:
+            allowed = _allowed_methods(request)
+            headers = {**(headers or {}), "Allow": ", ".join(allowed)}
+            detail = (
+                f"{request.method} is not allowed on {request.url.path}: use {', '.join(allowed)}"
+            )
+        return JSONResponse(error_body(kind, detail), status_code=exc.status_code, headers=headers)
+
+
+def _allowed_methods(request: Request) -> list[str]:
+    """Every method some route of this path takes (Starlette names only the first route's:
+    FastAPI makes one route per method)."""
+    api = [r for r in request.app.router.routes if not isinstance(r, Mount)]
+    return [
+        method
+        for method in ("DELETE", "GET", "HEAD", "PATCH", "POST", "PUT")
+        if any(r.matches({**request.scope, "method": method})[0] == Match.FULL for r in api)
+    ]
 
 
 def _jsonable(errors: Any) -> list[dict[str, Any]]:

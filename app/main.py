@@ -9,9 +9,11 @@ from pathlib import Path
 
 from fastapi import FastAPI
 from fastapi.staticfiles import StaticFiles
+from fastapi_offline import FastAPIOffline
 from sqlalchemy.orm import Session, sessionmaker
 
 from app.api import api_router
+from app.api.contract import openapi_with_errors
 from app.config import Settings, get_settings
 from app.db import make_engine, session_factory, session_scope
 from app.handlers import BodyLimit, install_handlers
@@ -123,7 +125,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             pool.stop()
             engine.dispose()
 
-    app = FastAPI(
+    # Swagger UI and ReDoc from the package's own copies: a farm office may be offline.
+    app = FastAPIOffline(
         title="FieldAnt",
         summary="Precision-irrigation planning for small farm rovers",
         version="0.1.0",
@@ -133,5 +136,6 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     form_room = 64 * 1024  # multipart headers and form fields around the file
     app.add_middleware(BodyLimit, limit_bytes=int(settings.max_upload_mb * 2**20) + form_room)
     app.include_router(api_router)
+    app.openapi = lambda: openapi_with_errors(app)  # type: ignore[method-assign]
     app.mount("/", StaticFiles(directory=STATIC_DIR, html=True), name="dashboard")
     return app

@@ -1,15 +1,18 @@
 from __future__ import annotations
 
-from typing import Annotated
+from typing import Annotated, Any
 
-from fastapi import APIRouter, File, Form, Query, Response, UploadFile, status
+from fastapi import APIRouter, File, Form, Query, Request, Response, UploadFile, status
 from fastapi.concurrency import run_in_threadpool
 
+from app.api.contract import PNG, errors, location
+from app.api.paging import WindowDep, page_body
 from app.api.uploads import read_limited
 from app.deps import CpuDep, SessionDep, SettingsDep, WriteAccess
 from app.errors import InvalidInput
+from app.limits import LIMITS
 from app.models import Field
-from app.schemas.common import DEFAULT_LAT, DEFAULT_LON
+from app.schemas.common import DEFAULT_LAT, DEFAULT_LON, Page
 from app.schemas.field import FieldBase, FieldCreate, FieldDetail, FieldRead, FieldUpdate
 from app.services import fields, render
 
@@ -26,20 +29,38 @@ def _detail(field: Field) -> FieldDetail:
     )
 
 
-@router.get("", response_model=list[FieldRead])
-def list_fields(session: SessionDep) -> list[Field]:
-    return list(fields.list_all(session=session))
+CREATED: dict[int | str, dict[str, Any]] = {
+    status.HTTP_201_CREATED: {
+        "description": "The field, created",
+        "headers": location("the new field's address"),
+    }
+}
 
 
-@router.post("", status_code=status.HTTP_201_CREATED, dependencies=[WriteAccess])
-def create_field(session: SessionDep, data: FieldCreate) -> FieldDetail:
+def _created(response: Response, field: Field) -> FieldDetail:
+    response.headers["Location"] = f"/api/fields/{field.id}"
+    return _detail(field)
+
+
+@router.get("", response_model=Page[FieldRead])
+def list_fields(request: Request, session: SessionDep, win: WindowDep) -> dict[str, Any]:
+    """Fields by id."""
+    items, total = fields.list_page(session=session, window=win)
+    return page_body(request, items, total, win)
+
+
+@router.post("", status_code=status.HTTP_201_CREATED, dependencies=[WriteAccess], responses=CREATED)
+def create_field(session: SessionDep, response: Response, data: FieldCreate) -> FieldDetail:
     """Create a field from a JSON body whose ``grid`` holds the map's text rows."""
-    return _detail(fields.create(session=session, data=data))
+    return _created(response, fields.create(session=session, data=data))
 
 
-@router.post("/upload", status_code=status.HTTP_201_CREATED, dependencies=[WriteAccess])
+@router.post(
+    "/upload", status_code=status.HTTP_201_CREATED, dependencies=[WriteAccess], responses=CREATED
+)
 async def upload_field(
     session: SessionDep,
+    response: Response,
     settings: SettingsDep,
     cpu: CpuDep,
     file: Annotated[UploadFile, File(description="text map, PNG/JPEG, JSON grid or GeoJSON")],
@@ -50,8 +71,8 @@ async def upload_field(
     rotation: Annotated[float, Form(ge=-360, le=360)] = 0.0,
     field_capacity: Annotated[float, Form(gt=0, le=100)] = 35.0,
     wilting_point: Annotated[float, Form(gt=0, le=100)] = 12.0,
-    rows: Annotated[int | None, Form(ge=1, le=1000)] = None,
-    cols: Annotated[int | None, Form(ge=1, le=1000)] = None,
+    rows: Annotated[int | None, Form(ge=1, le=LIMITS.side)] = None,
+    cols: Annotated[int | None, Form(ge=1, le=LIMITS.side)] = None,
 ) -> FieldDetail:
     """Upload a map file; images are scaled to ``rows`` x ``cols`` cells when given."""
     content = await read_limited(file, settings)
@@ -75,7 +96,7 @@ async def upload_field(
         cpu.run, fields.parse_upload, meta, file.filename or "upload", content, shape
     )
     field = await run_in_threadpool(fields.store, session=session, meta=meta, grid=grid)
-    return await run_in_threadpool(_detail, field)
+    return await run_in_threadpool(_created, response, field)
 
 
 @router.get("/{field_id}")
@@ -88,7 +109,12 @@ def rename_field(session: SessionDep, field_id: int, data: FieldUpdate) -> Field
     return _detail(fields.rename(session=session, field_id=field_id, name=data.name))
 
 
-@router.delete("/{field_id}", status_code=status.HTTP_204_NO_CONTENT, dependencies=[WriteAccess])
+@router.delete(
+    "/{field_id}",
+    status_code=status.HTTP_204_NO_CONTENT,
+    dependencies=[WriteAccess],
+    responses=errors(409),
+)
 def delete_field(
     session: SessionDep, field_id: int, confirm: Annotated[bool, Query()] = False
 ) -> Response:
@@ -97,7 +123,11 @@ def delete_field(
     return Response(status_code=status.HTTP_204_NO_CONTENT)
 
 
-@router.get("/{field_id}/map.png", response_class=Response)
+@router.get(
+    "/{field_id}/map.png",
+    response_class=Response,
+    responses=PNG,
+)
 def field_png(session: SessionDep, field_id: int) -> Response:
     field = fields.get(session=session, field_id=field_id)
     return Response(render.terrain_png(fields.grid_of(field).terrain), media_type="image/png")

@@ -8,6 +8,7 @@ from fastapi import APIRouter, Request
 from fastapi.concurrency import run_in_threadpool
 from fastapi.responses import StreamingResponse
 
+from app.api.contract import errors, event_stream
 from app.deps import SessionDep, SettingsDep, WriteAccess
 from app.models import Job
 from app.models.job import FINAL
@@ -22,13 +23,24 @@ def read_job(session: SessionDep, job_id: int) -> Job:
     return jobs.get(session=session, job_id=job_id)
 
 
-@router.post("/{job_id}/cancel", response_model=JobRead, dependencies=[WriteAccess])
+@router.post(
+    "/{job_id}/cancel", response_model=JobRead, dependencies=[WriteAccess], responses=errors(409)
+)
 def cancel_job(session: SessionDep, job_id: int) -> Job:
     """Cancel: a queued job at once, a running one within one iteration."""
     return jobs.cancel(session=session, job_id=job_id)
 
 
-@router.get("/{job_id}/events")
+@router.get(
+    "/{job_id}/events",
+    response_class=StreamingResponse,
+    responses=event_stream(
+        "`progress` whenever the job changes, then one `end` with the job in its final "
+        "state; a comment line every 15 s keeps an idle connection open.",
+        progress=JobRead,
+        end=JobRead,
+    ),
+)
 def job_events(
     request: Request, settings: SettingsDep, session: SessionDep, job_id: int
 ) -> StreamingResponse:

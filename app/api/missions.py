@@ -2,13 +2,16 @@
 
 from __future__ import annotations
 
-from typing import Annotated, Literal
+from typing import Annotated, Any, Literal
 
 from fastapi import APIRouter, Query, Request, Response
 
+from app.api.contract import errors, location
+from app.api.paging import WindowDep, page_body
 from app.deps import SettingsDep, WriteAccess
 from app.models import Mission
 from app.rover import exports
+from app.schemas.common import Page
 from app.schemas.mission import MissionPreview, MissionRead, MissionUploaded
 from app.services import driving, fields, missions
 
@@ -19,7 +22,7 @@ def _factory(request: Request):  # type: ignore[no-untyped-def]
     return request.app.state.session_factory
 
 
-@router.get("/plans/{plan_id}/rounds/{number}/mission/preview")
+@router.get("/plans/{plan_id}/rounds/{number}/mission/preview", responses=errors(409))
 async def preview_mission(
     request: Request, settings: SettingsDep, plan_id: int, number: int
 ) -> MissionPreview:
@@ -36,10 +39,16 @@ async def preview_mission(
 
 
 @router.post(
-    "/plans/{plan_id}/rounds/{number}/mission", status_code=201, dependencies=[WriteAccess]
+    "/plans/{plan_id}/rounds/{number}/mission",
+    status_code=201,
+    dependencies=[WriteAccess],
+    responses={
+        201: {"description": "Uploaded and read back", "headers": location("the mission")},
+        **errors(409, 503),
+    },
 )
 async def upload_mission(
-    request: Request, settings: SettingsDep, plan_id: int, number: int
+    request: Request, response: Response, settings: SettingsDep, plan_id: int, number: int
 ) -> MissionUploaded:
     """Build the round's mission, upload it, read it back, check the rover accepts it."""
     mission, built = await driving.upload(
@@ -51,6 +60,7 @@ async def upload_mission(
         cpu=request.app.state.cpu,
     )
     forecast = built.forecast()
+    response.headers["Location"] = f"/api/missions/{mission.id}"
     return MissionUploaded(
         **MissionRead.model_validate(mission).model_dump(),
         distance_m=forecast["metres"],
@@ -66,14 +76,21 @@ def read_mission(request: Request, mission_id: int) -> Mission:
         return missions.get(session=s, mission_id=mission_id)
 
 
-@router.get("/fields/{field_id}/missions", response_model=list[MissionRead])
-def list_missions(request: Request, field_id: int) -> list[Mission]:
+@router.get("/fields/{field_id}/missions", response_model=Page[MissionRead])
+def list_missions(request: Request, field_id: int, win: WindowDep) -> dict[str, Any]:
+    """The field's missions by id."""
     with _factory(request)() as s:
         fields.get(session=s, field_id=field_id)
-        return list(missions.list_for_field(session=s, field_id=field_id))
+        items, total = missions.list_for_field(session=s, field_id=field_id, window=win)
+        return page_body(request, [MissionRead.model_validate(m) for m in items], total, win)
 
 
-@router.post("/missions/{mission_id}/start", response_model=MissionRead, dependencies=[WriteAccess])
+@router.post(
+    "/missions/{mission_id}/start",
+    response_model=MissionRead,
+    dependencies=[WriteAccess],
+    responses=errors(409, 503),
+)
 async def start_mission(request: Request, mission_id: int) -> Mission:
     """Arm the rover and start the mission once the rover confirms it is driving it."""
     return await driving.start(
@@ -81,7 +98,12 @@ async def start_mission(request: Request, mission_id: int) -> Mission:
     )
 
 
-@router.post("/missions/{mission_id}/stop", response_model=MissionRead, dependencies=[WriteAccess])
+@router.post(
+    "/missions/{mission_id}/stop",
+    response_model=MissionRead,
+    dependencies=[WriteAccess],
+    responses=errors(409, 503),
+)
 async def stop_mission(request: Request, settings: SettingsDep, mission_id: int) -> Mission:
     """Hold the rover, switch the pump off and record the cruise driven so far."""
     return await driving.stop(
@@ -92,7 +114,17 @@ async def stop_mission(request: Request, settings: SettingsDep, mission_id: int)
     )
 
 
-@router.get("/plans/{plan_id}/rounds/{number}/export", response_class=Response)
+@router.get(
+    "/plans/{plan_id}/rounds/{number}/export",
+    response_class=Response,
+    responses={
+        200: {
+            "description": "The mission file, as an attachment",
+            "content": {media: {} for media, _ in exports.FORMATS.values()},
+        },
+        **errors(409),
+    },
+)
 async def export_round(
     request: Request,
     settings: SettingsDep,

@@ -1,18 +1,27 @@
 from __future__ import annotations
 
-from typing import Annotated
+from typing import Annotated, Any
 
 import numpy as np
-from fastapi import APIRouter, File, Query, Response, UploadFile, status
+from fastapi import APIRouter, Depends, File, Query, Request, Response, UploadFile, status
 from fastapi.concurrency import run_in_threadpool
 
+from app.api.contract import PNG
+from app.api.paging import WindowDep, page_body
 from app.api.uploads import read_limited
 from app.deps import CpuDep, SessionDep, SettingsDep, WriteAccess
-from app.models import Reading
-from app.schemas.common import Instant
-from app.schemas.reading import DroughtGrid, ReadingBatch, ReadingRead, ReadingsStored
+from app.schemas.common import Instant, Page
+from app.schemas.reading import (
+    DroughtGrid,
+    Kind,
+    ReadingBatch,
+    ReadingRead,
+    ReadingsStored,
+    Source,
+)
 from app.services import fields, readings, render
 from app.services.history import field_state
+from app.services.readings import ReadingFilter
 from planner import PlanParams, drought_grid
 
 router = APIRouter(prefix="/fields/{field_id}", tags=["readings"])
@@ -48,27 +57,41 @@ async def upload_readings_csv(
     return ReadingsStored(stored=stored, field_id=field_id)
 
 
-@router.get("/readings", response_model=list[ReadingRead])
+def reading_filter(
+    since: Annotated[Instant | None, Query(description="measured at or after (ISO 8601)")] = None,
+    until: Annotated[Instant | None, Query(description="measured at or before")] = None,
+    sensor_id: Annotated[str | None, Query(max_length=100)] = None,
+    kind: Kind | None = None,
+    source: Annotated[
+        Source | None, Query(description="probe: uploaded readings; rover: cruise readings")
+    ] = None,
+) -> ReadingFilter:
+    return ReadingFilter(since=since, until=until, sensor_id=sensor_id, kind=kind, source=source)
+
+
+FilterDep = Annotated[ReadingFilter, Depends(reading_filter)]
+
+
+@router.get("/readings", response_model=Page[ReadingRead])
 def list_readings(
-    session: SessionDep,
-    field_id: int,
-    since: Instant | None = None,
-    until: Instant | None = None,
-    sensor_id: str | None = None,
-    limit: Annotated[int, Query(ge=1, le=100_000)] = 1000,
-) -> list[Reading]:
-    """Readings newest first, optionally between ``since`` and ``until`` (ISO 8601)."""
+    request: Request, session: SessionDep, field_id: int, where: FilterDep, win: WindowDep
+) -> dict[str, Any]:
+    """Readings newest first, filtered by time, sensor, kind and source."""
     fields.get(session=session, field_id=field_id)
-    return list(
-        readings.query(
-            session=session,
-            field_id=field_id,
-            since=since,
-            until=until,
-            sensor_id=sensor_id,
-            limit=limit,
-        )
+    items, total = readings.query(session=session, field_id=field_id, where=where, window=win)
+    return page_body(request, items, total, win)
+
+
+@router.get("/readings/latest", response_model=Page[ReadingRead])
+def latest_readings(
+    request: Request, session: SessionDep, field_id: int, where: FilterDep, win: WindowDep
+) -> dict[str, Any]:
+    """Each sensor's newest reading (among those the filters admit), by sensor id."""
+    fields.get(session=session, field_id=field_id)
+    items, total = readings.latest_per_sensor(
+        session=session, field_id=field_id, where=where, window=win
     )
+    return page_body(request, items, total, win)
 
 
 def _drought(session: SessionDep, field_id: int) -> tuple[np.ndarray, np.ndarray, int]:
@@ -93,7 +116,7 @@ def drought(session: SessionDep, field_id: int) -> DroughtGrid:
     )
 
 
-@router.get("/drought.png", response_class=Response)
+@router.get("/drought.png", response_class=Response, responses=PNG)
 def drought_png(session: SessionDep, field_id: int) -> Response:
     d, traversable, _ = _drought(session, field_id)
     return Response(render.drought_png(d, traversable), media_type="image/png")

@@ -5,19 +5,22 @@ from __future__ import annotations
 import asyncio
 import json
 from collections.abc import AsyncIterator
+from typing import Any
 
 from fastapi import APIRouter, Request
 from fastapi.responses import StreamingResponse
 
+from app.api.contract import errors, event_stream
 from app.rover.link import RoverLink
 from app.rover.state import RoverState
+from app.schemas.rover import RoverStateRead
 from app.services.driving import require_link
 
 router = APIRouter(tags=["rover"])
 
 
-@router.get("/rover")
-def rover_state(request: Request) -> dict[str, object]:
+@router.get("/rover", response_model=RoverStateRead)
+def rover_state(request: Request) -> dict[str, Any]:
     """Link, position, heading, mode, battery, pump, sensor, mission progress and stops."""
     link: RoverLink | None = request.app.state.rover
     if link is None:
@@ -25,9 +28,20 @@ def rover_state(request: Request) -> dict[str, object]:
     return link.snapshot()
 
 
-@router.get("/rover/events")
+@router.get(
+    "/rover/events",
+    response_class=StreamingResponse,
+    responses={
+        **event_stream(
+            "`state` whenever the rover's state changes (at most 5 a second); a comment "
+            "line every 15 s keeps an idle connection open.",
+            state=RoverStateRead,
+        ),
+        **errors(503),
+    },
+)
 async def rover_events(request: Request) -> StreamingResponse:
-    """Server-sent ``state`` events whenever the rover's state changes (at most 5 a second)."""
+    """Server-sent ``state`` events whenever the rover's state changes."""
     link = require_link(request.app.state.rover)
 
     async def stream() -> AsyncIterator[str]:

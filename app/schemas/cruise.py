@@ -1,22 +1,60 @@
 from __future__ import annotations
 
 from datetime import datetime
-from typing import Any
+from enum import StrEnum
 
-from app.schemas.common import Strict
+from pydantic import Field
+
+from app.schemas.common import Cell, Read
+from app.schemas.mission import Forecast
 
 
-class CruiseRead(Strict):
+class CruiseMode(StrEnum):
+    simulated = "simulated"
+    driven = "driven"
+
+
+class CruiseStatus(StrEnum):
+    """``stopped`` by the operator, ``interrupted`` by the link or the route guard; what
+    was driven until then is kept."""
+
+    complete = "complete"
+    stopped = "stopped"
+    interrupted = "interrupted"
+
+
+class CruiseDetails(Read):
+    """What a driven cruise measured (null for simulated cruises)."""
+
+    algorithm: str | None = None
+    mission_id: int | None = None
+    track_points: int | None = None
+    metres: float | None = Field(default=None, description="metres driven")
+    seconds: float | None = Field(default=None, description="seconds from first to last sample")
+    incursion_m: float | None = Field(
+        default=None, description="deepest the rover went into water, obstacles or off the field"
+    )
+    forecast: Forecast | None = Field(default=None, description="what the mission forecast")
+    track: list[tuple[float, float, float, float]] | None = Field(
+        default=None, description="the driven track: (Unix time s, lat, lon, pump flow), thinned"
+    )
+    litres_per_cell: list[tuple[int, int, float]] | None = Field(
+        default=None, description="(row, col, litres) of every watered cell"
+    )
+    reason: str | None = None
+
+
+class CruiseRead(Read):
     id: int
     field_id: int
     plan_id: int | None
     round: int | None
-    mode: str
-    status: str
-    path: list[list[int]]
-    irrigated: list[list[int]]
+    mode: CruiseMode
+    status: CruiseStatus
+    path: list[Cell]
+    irrigated: list[Cell]
     litres: float
     readings_taken: int
     started_at: datetime
     ended_at: datetime
-    extra: dict[str, Any]
+    extra: CruiseDetails

@@ -1,14 +1,25 @@
 from __future__ import annotations
 
 from datetime import datetime
+from enum import StrEnum
 
-from app.schemas.common import Strict
+from app.schemas.common import Read
 
 
-class JobRead(Strict):
+class JobState(StrEnum):
+    queued = "queued"
+    running = "running"
+    done = "done"
+    failed = "failed"
+    cancelled = "cancelled"
+
+
+class JobRead(Read):
+    """A plan's background job: ``done`` of ``total`` iterations (all rounds)."""
+
     id: int
     plan_id: int
-    state: str
+    state: JobState
     done: int
     total: int
     best_length: float | None

@@ -1,19 +1,47 @@
 from __future__ import annotations
 
 from datetime import datetime
-from typing import Any
+from enum import StrEnum
+
+from pydantic import Field
 
 from app.rover.builder import BuiltMission
-from app.schemas.common import Strict
+from app.schemas.common import Read
 
 
-class MissionRead(Strict):
+class MissionState(StrEnum):
+    uploaded = "uploaded"
+    running = "running"
+    complete = "complete"
+    stopped = "stopped"
+    interrupted = "interrupted"
+
+
+class Forecast(Read):
+    """What the route model says the rover will do: driven metres, seconds (stops and
+    refills included), litres sprayed, and how deep a turn cuts into no-go ground."""
+
+    metres: float
+    seconds: float
+    litres: float
+    incursion_m: float = 0.0
+
+
+class MissionStop(Read):
+    """After part ``part`` the rover stands ``seconds`` (at the pond when ``refill``)."""
+
+    part: int
+    seconds: float
+    refill: bool
+
+
+class MissionRead(Read):
     id: int
     field_id: int
     plan_id: int
     round: int
-    state: str
-    count: int
+    state: MissionState
+    count: int = Field(description="mission items on the vehicle")
     waypoints: int
     checksum: str
     rover_url: str
@@ -24,8 +52,8 @@ class MissionRead(Strict):
     cruise_id: int | None
     stop_method: str | None
     part_count: int
-    stops: list[dict[str, Any]]
-    forecast: dict[str, Any]
+    stops: list[MissionStop]
+    forecast: Forecast
     reason: str | None
 
 
@@ -38,7 +66,7 @@ class MissionUploaded(MissionRead):
     verified: bool
 
 
-class MissionPreview(Strict):
+class MissionPreview(Read):
     """What an upload would send and what the rover will do with it."""
 
     count: int
@@ -48,12 +76,12 @@ class MissionPreview(Strict):
     seconds: float
     litres: float
     incursion_m: float
-    route: list[list[float]]
+    route: list[tuple[float, float]] = Field(description="waypoints (lat, lon)")
 
     @classmethod
     def of(cls, built: BuiltMission) -> MissionPreview:
         f = built.forecast()
-        route = [[it.x / 1e7, it.y / 1e7] for it in built.items if it.command == 16]
+        route = [(it.x / 1e7, it.y / 1e7) for it in built.items if it.command == 16]
         return cls(
             count=len(built.items),
             waypoints=built.waypoints,

@@ -1,19 +1,21 @@
 from __future__ import annotations
 
 from datetime import datetime
-from typing import Annotated, Any, Literal
+from enum import StrEnum
+from typing import Annotated, Literal
 
 from pydantic import Field
 
-from app.schemas.common import Cell, Strict
+from app.limits import DEFAULT_SEED, LIMITS
+from app.schemas.common import Cell, Read, Strict
 from app.schemas.job import JobRead
 
 
 class ColonySettings(Strict):
     """Colony parameters (docs/PLANNER.md defaults)."""
 
-    ants: Annotated[int, Field(ge=1, le=1000)] = 100
-    iterations: Annotated[int, Field(ge=1, le=1000)] = 100
+    ants: Annotated[int, Field(ge=1, le=LIMITS.ants)] = 100
+    iterations: Annotated[int, Field(ge=1, le=LIMITS.iterations)] = 100
     alpha: Annotated[float, Field(ge=0, le=10)] = 1.0
     beta: Annotated[float, Field(ge=0, le=10)] = 1.0
     rho: Annotated[float, Field(gt=0, le=1)] = 0.2
@@ -25,25 +27,131 @@ class ColonySettings(Strict):
 class PlanCreate(Strict):
     start: Cell
     target: Cell
-    rounds: Annotated[int, Field(ge=1, le=20)] = 1
+    rounds: Annotated[int, Field(ge=1, le=LIMITS.rounds)] = 1
     algorithm: Literal["bayes", "classic"] = "bayes"
-    seed: Annotated[int, Field(ge=0, le=2**31 - 1)] | None = None
+    seed: Annotated[int, Field(ge=0, le=LIMITS.seed)] = DEFAULT_SEED
     colony: ColonySettings = ColonySettings()
-    spray_radius: Annotated[int, Field(ge=0, le=5)] = 1
+    spray_radius: Annotated[int, Field(ge=0, le=LIMITS.spray_radius)] = 1
     tank_litres: Annotated[float, Field(gt=0, le=10_000)] = 20.0
     litres_per_m2: Annotated[float, Field(gt=0, le=100)] = 1.0
 
 
-class PlanRead(Strict):
+class PlanStatus(StrEnum):
+    """The state of the plan's job (``unknown`` only for a plan whose job was lost)."""
+
+    queued = "queued"
+    running = "running"
+    done = "done"
+    failed = "failed"
+    cancelled = "cancelled"
+    unknown = "unknown"
+
+
+class ConvergencePoint(Read):
+    """The colony after one iteration: best route so far and this iteration's mean (cells);
+    ``mean`` is null when no ant arrived."""
+
+    iteration: int
+    best: float
+    mean: float | None
+    arrived: int
+
+
+class IrrigationStep(Read):
+    """Water for one route cell: ``action`` is ``spray`` (while driving), ``dwell`` (stand and
+    spray), ``refill`` (drive to water and back) or ``skip``."""
+
+    row: int
+    col: int
+    lat: float
+    lon: float
+    metres: float
+    litres: float
+    flow: float
+    dwell: float
+    action: str
+
+
+class DriveWaypoint(Read):
+    """A waypoint of the route the rover drives (fractional cell and lat/lon)."""
+
+    row: float
+    col: float
+    lat: float
+    lon: float
+    flow: float = Field(description="pump flow from here on, 0..1")
+    hold: float = Field(description="seconds the rover stands here")
+    hold_flow: float = Field(description="pump flow while it stands")
+    kind: str
+
+
+class Drive(Read):
+    """How the rover drives the round: what it will do (driven metres, seconds with stops
+    and refills, litres) and its waypoints and track."""
+
+    metres: float
+    seconds: float
+    litres: float
+    incursion_m: float
+    sprayed_cells: int
+    waypoints: list[DriveWaypoint]
+    track: list[tuple[float, float]]
+
+
+class RoundResult(Read):
+    """One cruise of a plan. Lengths without a unit are in cells; ``*_m`` in metres."""
+
+    round: int
+    path: list[Cell]
+    latlon: list[tuple[float, float]]
+    length: float
+    length_m: float
+    optimal_length: float
+    optimal_length_m: float
+    ratio: float = Field(description="route length over the shortest possible")
+    coverage: float = Field(description="share of crop cells this round passes")
+    total_coverage: float = Field(description="share of crop cells passed by rounds so far")
+    drought_served: float
+    litres: float
+    uniform_litres: float = Field(description="litres a uniform dose would need")
+    water_saved: float = Field(description="1 - litres / uniform_litres")
+    refills: int
+    shortfall_litres: float = 0.0
+    speed: float = Field(description="m/s the dose was planned for")
+    iterations_to_converge: int
+    weights: tuple[float, float, float, float]
+    loss_unexplored: float = Field(description="decision-table loss of unexplored ground")
+    seconds: float = Field(description="planning time of the round")
+    irrigation: list[IrrigationStep]
+    drive: Drive | None = None
+    drive_error: str | None = Field(default=None, description="why the round has no drive")
+    convergence: list[ConvergencePoint]
+
+
+class PlanSettings(Read):
+    """What the plan ran with (the request's settings and the rover's)."""
+
+    colony: ColonySettings
+    spray_radius: int
+    tank_litres: float
+    litres_per_m2: float
+    pump_l_per_s: float | None = None
+    speed: float | None = None
+    refill_seconds: float | None = None
+
+
+class PlanRead(Read):
     id: int
     field_id: int
-    algorithm: str
+    algorithm: Literal["bayes", "classic"]
     start: Cell
     target: Cell
     rounds: int
     seed: int
-    params: dict[str, Any]
-    status: str
+    params: PlanSettings
+    status: PlanStatus
     job: JobRead | None
     created_at: datetime
-    results: list[dict[str, Any]] | None = None
+    results: list[RoundResult] | None = Field(
+        default=None, description="every round once the job is done; omitted in lists"
+    )

@@ -5,9 +5,10 @@ from typing import Annotated, Literal
 
 from pydantic import Field
 
-from app.schemas.common import Instant, Latitude, Longitude, Strict
+from app.schemas.common import Instant, Latitude, Longitude, Read, Strict
 
 Kind = Literal["drought", "moisture"]
+Source = Literal["probe", "rover"]
 
 
 class ReadingCreate(Strict):
@@ -25,7 +26,10 @@ class ReadingBatch(Strict):
     readings: Annotated[list[ReadingCreate], Field(min_length=1, max_length=100_000)]
 
 
-class ReadingRead(Strict):
+class ReadingRead(Read):
+    """A stored reading: as measured, its cell, and its drought index. A rover reading is
+    the mean of the ``samples`` its sensor took over one cell in cruise ``cruise_id``."""
+
     id: int
     sensor_id: str
     measured_at: datetime
@@ -33,18 +37,19 @@ class ReadingRead(Strict):
     lon: float
     row: int
     col: int
-    kind: str
+    kind: Kind
     value: float
     drought: float
+    samples: int
     cruise_id: int | None
 
 
-class ReadingsStored(Strict):
+class ReadingsStored(Read):
     stored: int
     field_id: int
 
 
-class DroughtGrid(Strict):
+class DroughtGrid(Read):
     rows: int
     cols: int
     drought: list[list[float]]

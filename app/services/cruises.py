@@ -9,19 +9,25 @@ import numpy as np
 from sqlalchemy import select
 from sqlalchemy.orm import Session
 
-from app.db import utcnow
+from app.db import get_or_404, utcnow
 from app.models import Cruise, Plan, Reading
 from app.services import fields
+from app.services.paging import Window, page
 from app.services.plans import round_result
 from planner import drought_truth, irrigated_mask
 
 SIM_SENSOR = "rover-sim"
 
 
-def list_for_field(*, session: Session, field_id: int) -> Sequence[Cruise]:
-    return session.scalars(
-        select(Cruise).where(Cruise.field_id == field_id).order_by(Cruise.ended_at, Cruise.id)
-    ).all()
+def get(*, session: Session, cruise_id: int) -> Cruise:
+    return get_or_404(session, Cruise, cruise_id, "cruise")
+
+
+def list_for_field(
+    *, session: Session, field_id: int, window: Window
+) -> tuple[Sequence[Cruise], int]:
+    stmt = select(Cruise).where(Cruise.field_id == field_id)
+    return page(session, stmt.order_by(Cruise.ended_at, Cruise.id), window)
 
 
 def simulate(*, session: Session, plan: Plan, number: int) -> Cruise:

@@ -10,12 +10,14 @@ from sqlalchemy.orm import Session
 
 from app.db import get_or_404
 from app.errors import Conflict, InvalidInput
+from app.limits import LIMITS
 from app.models import Field
 from app.schemas.field import FieldBase, FieldCreate
 from app.services import geojson
+from app.services.paging import Window, page
 from planner import TERRAIN_NAMES, FieldGrid, GeoReference, MapFormatError, load_map, parse_text
 
-MAX_SIDE = 1000
+MAX_SIDE = LIMITS.side
 
 
 def _check_size(grid: FieldGrid) -> None:
@@ -88,8 +90,8 @@ def get(*, session: Session, field_id: int) -> Field:
     return get_or_404(session, Field, field_id, "field")
 
 
-def list_all(*, session: Session) -> Sequence[Field]:
-    return session.scalars(select(Field).order_by(Field.id)).all()
+def list_page(*, session: Session, window: Window) -> tuple[Sequence[Field], int]:
+    return page(session, select(Field).order_by(Field.id), window)
 
 
 def count(*, session: Session) -> int:

@@ -23,6 +23,7 @@ from app.rover.protocol import NAV_WAYPOINT, MissionItemSpec, checksum, distance
 from app.rover.state import ActiveMission, Sample
 from app.services import fields, plans
 from app.services.fields import georef_of, grid_of
+from app.services.paging import Window, page
 from planner import irrigated_mask
 from planner.clearance import clearance_at, clearance_map
 from planner.vehicle import Vehicle
@@ -175,10 +176,11 @@ def latest_live(*, session: Session) -> Mission | None:
     ).first()
 
 
-def list_for_field(*, session: Session, field_id: int) -> Sequence[Mission]:
-    return session.scalars(
-        select(Mission).where(Mission.field_id == field_id).order_by(Mission.id)
-    ).all()
+def list_for_field(
+    *, session: Session, field_id: int, window: Window
+) -> tuple[Sequence[Mission], int]:
+    stmt = select(Mission).where(Mission.field_id == field_id)
+    return page(session, stmt.order_by(Mission.id), window)
 
 
 def mark_running(*, session: Session, mission_id: int) -> Mission:

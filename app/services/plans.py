@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import secrets
 from collections.abc import Sequence
 from typing import Any
 
@@ -14,9 +13,10 @@ from app.db import get_or_404
 from app.errors import InvalidInput, NotFound
 from app.models import Field, Job, Plan
 from app.schemas.job import JobRead
-from app.schemas.plan import PlanCreate, PlanRead
+from app.schemas.plan import PlanCreate, PlanRead, PlanSettings, PlanStatus, RoundResult
 from app.services import jobs
 from app.services.fields import grid_of
+from app.services.paging import Window, page
 from planner import ColonyParams, IrrigationParams, PlanParams
 from planner.optimal import require_reachable
 
@@ -74,7 +74,7 @@ def create(
         target_row=target[0],
         target_col=target[1],
         rounds=data.rounds,
-        seed=data.seed if data.seed is not None else secrets.randbelow(2**31),
+        seed=data.seed,
         params=params,
     )
     session.add(plan)
@@ -87,8 +87,10 @@ def get(*, session: Session, plan_id: int) -> Plan:
     return get_or_404(session, Plan, plan_id, "plan")
 
 
-def list_for_field(*, session: Session, field_id: int) -> Sequence[Plan]:
-    return session.scalars(select(Plan).where(Plan.field_id == field_id).order_by(Plan.id)).all()
+def list_for_field(
+    *, session: Session, field_id: int, window: Window
+) -> tuple[Sequence[Plan], int]:
+    return page(session, select(Plan).where(Plan.field_id == field_id).order_by(Plan.id), window)
 
 
 def read(*, session: Session, plan: Plan, with_results: bool = True) -> PlanRead:
@@ -96,16 +98,18 @@ def read(*, session: Session, plan: Plan, with_results: bool = True) -> PlanRead
     return PlanRead(
         id=plan.id,
         field_id=plan.field_id,
-        algorithm=plan.algorithm,
+        algorithm=plan.algorithm,  # type: ignore[arg-type]
         start=(plan.start_row, plan.start_col),
         target=(plan.target_row, plan.target_col),
         rounds=plan.rounds,
         seed=plan.seed,
-        params=plan.params,
-        status=job.state if job else "unknown",
+        params=PlanSettings.model_validate(plan.params),
+        status=PlanStatus(job.state) if job else PlanStatus.unknown,
         job=JobRead.model_validate(job) if job else None,
         created_at=plan.created_at,
-        results=plan.result if with_results else None,
+        results=[RoundResult.model_validate(r) for r in plan.result]
+        if with_results and plan.result
+        else None,
     )
 
 

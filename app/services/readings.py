@@ -6,18 +6,23 @@ import csv
 import io
 import math
 from collections.abc import Iterator, Sequence
+from dataclasses import dataclass
 from datetime import datetime
+from typing import Literal, TypeVar
 
 import numpy as np
 from numpy.typing import NDArray
 from pydantic import ValidationError
-from sqlalchemy import func, select
+from sqlalchemy import Select, func, select
 from sqlalchemy.orm import Session
 
 from app.errors import InvalidInput
 from app.models import Field, Reading
 from app.schemas.reading import ReadingCreate
 from app.services.fields import georef_of
+from app.services.paging import Window, page
+
+Selected = TypeVar("Selected")
 
 CSV_COLUMNS = ("sensor_id", "measured_at", "lat", "lon", "value", "kind")
 MAX_CSV_ROWS = 100_000
@@ -137,25 +142,59 @@ def add_parsed(
     return len(rows)
 
 
+@dataclass(frozen=True)
+class ReadingFilter:
+    """Which readings: a time span, a sensor, a kind, and their source (a hand-held or
+    fixed ``probe``, or the ``rover``'s sensor during a cruise)."""
+
+    since: datetime | None = None
+    until: datetime | None = None
+    sensor_id: str | None = None
+    kind: str | None = None
+    source: Literal["probe", "rover"] | None = None
+
+    def apply(self, stmt: Select[Selected]) -> Select[Selected]:
+        if self.since is not None:
+            stmt = stmt.where(Reading.measured_at >= self.since)
+        if self.until is not None:
+            stmt = stmt.where(Reading.measured_at <= self.until)
+        if self.sensor_id is not None:
+            stmt = stmt.where(Reading.sensor_id == self.sensor_id)
+        if self.kind is not None:
+            stmt = stmt.where(Reading.kind == self.kind)
+        if self.source == "probe":
+            stmt = stmt.where(Reading.cruise_id.is_(None))
+        elif self.source == "rover":
+            stmt = stmt.where(Reading.cruise_id.is_not(None))
+        return stmt
+
+
 def query(
-    *,
-    session: Session,
-    field_id: int,
-    since: datetime | None = None,
-    until: datetime | None = None,
-    sensor_id: str | None = None,
-    limit: int = 1000,
-) -> Sequence[Reading]:
-    stmt = select(Reading).where(Reading.field_id == field_id)
-    if since is not None:
-        stmt = stmt.where(Reading.measured_at >= since)
-    if until is not None:
-        stmt = stmt.where(Reading.measured_at <= until)
-    if sensor_id is not None:
-        stmt = stmt.where(Reading.sensor_id == sensor_id)
-    return session.scalars(
-        stmt.order_by(Reading.measured_at.desc(), Reading.id.desc()).limit(limit)
-    ).all()
+    *, session: Session, field_id: int, where: ReadingFilter, window: Window
+) -> tuple[Sequence[Reading], int]:
+    """Readings newest first."""
+    stmt = where.apply(select(Reading).where(Reading.field_id == field_id))
+    return page(session, stmt.order_by(Reading.measured_at.desc(), Reading.id.desc()), window)
+
+
+def latest_per_sensor(
+    *, session: Session, field_id: int, where: ReadingFilter, window: Window
+) -> tuple[Sequence[Reading], int]:
+    """Each sensor's newest reading (of those ``where`` admits), by sensor id."""
+    ranked = where.apply(
+        select(
+            Reading.id,
+            func.row_number()
+            .over(
+                partition_by=Reading.sensor_id,
+                order_by=(Reading.measured_at.desc(), Reading.id.desc()),
+            )
+            .label("rank"),
+        ).where(Reading.field_id == field_id)
+    ).subquery()
+    newest = select(ranked.c.id).where(ranked.c.rank == 1)
+    stmt = select(Reading).where(Reading.id.in_(newest))
+    return page(session, stmt.order_by(Reading.sensor_id, Reading.id), window)
 
 
 def latest_grid(*, session: Session, field: Field) -> NDArray[np.float64]:

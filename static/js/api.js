@@ -54,3 +54,15 @@ export async function api(path, { method = "GET", json, form } = {}) {
 export function say(element, error) {
   element.textContent = error ? (error.message || String(error)) : "";
 }
+
+/** Every item of a paged list (`{items, next}`), following `next` up to `maxPages` pages. */
+export async function listAll(path, { maxPages = 20 } = {}) {
+  const sep = path.includes("?") ? "&" : "?";
+  let page = await api(`${path}${sep}limit=1000`);
+  const items = [...page.items];
+  for (let k = 1; page.next && k < maxPages; k += 1) {
+    page = await api(page.next.replace(/^\/api/, ""));
+    items.push(...page.items);
+  }
+  return items;
+}

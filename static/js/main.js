@@ -1,5 +1,5 @@
 // The operator's dashboard: fields, readings, plans, results and the rover.
-import { api, say, setToken, token } from "./api.js";
+import { api, listAll, say, setToken, token } from "./api.js";
 import { convergenceChart, sensorChart } from "./charts.js";
 import { MapView, TERRAIN, terrainImage } from "./map.js";
 
@@ -23,7 +23,7 @@ $("token-form").addEventListener("submit", (e) => {
 
 // ---- fields -------------------------------------------------------------------------
 async function loadFields(selectId) {
-  const fields = await api("/fields");
+  const fields = await listAll("/fields");
   const list = $("field-list");
   list.textContent = "";
   for (const f of fields) {
@@ -156,16 +156,20 @@ function pickCell([r, c]) {
 
 // ---- readings -----------------------------------------------------------------------
 async function loadReadings() {
-  const readings = await api(`/fields/${state.field.id}/readings?limit=5000`);
-  state.readings = readings;
-  map.layers.sensors = readings;
-  const latest = new Map();
-  for (const r of readings) if (!latest.has(r.sensor_id)) latest.set(r.sensor_id, r);
+  // Probe readings for the map and the chart (a cruise's rover readings, one per cell,
+  // would crowd them out), and the newest reading of every sensor from the server.
+  const [readings, latestPage] = await Promise.all([
+    api(`/fields/${state.field.id}/readings?source=probe&limit=1000`),
+    api(`/fields/${state.field.id}/readings/latest?limit=1000`),
+  ]);
+  state.readings = readings.items;
+  map.layers.sensors = readings.items;
+  const latest = latestPage.items;
   const table = $("latest-readings");
   table.textContent = "";
-  if (latest.size) {
+  if (latest.length) {
     table.insertAdjacentHTML("beforeend", "<tr><th>sensor</th><th>cell</th><th>drought</th><th>time</th></tr>");
-    for (const r of latest.values()) {
+    for (const r of latest) {
       const tr = document.createElement("tr");
       for (const v of [r.sensor_id, `(${r.row}, ${r.col})`, r.drought.toFixed(2), r.measured_at.slice(0, 16).replace("T", " ")]) {
         const td = document.createElement("td");
@@ -174,7 +178,7 @@ async function loadReadings() {
       }
       table.append(tr);
     }
-    sensorChart($("sensor-plot"), readings);
+    sensorChart($("sensor-plot"), readings.items);
   } else {
     $("sensor-plot").textContent = "No readings yet.";
   }
@@ -252,7 +256,7 @@ function watchJob(plan) {
 
 // ---- results ------------------------------------------------------------------------
 async function loadPlans(selectId) {
-  const plans = await api(`/fields/${state.field.id}/plans`);
+  const plans = await listAll(`/fields/${state.field.id}/plans`);
   state.plans = plans;
   const select = $("plan-select");
   select.textContent = "";
@@ -353,7 +357,7 @@ function compare(done) {
 
 // ---- cruises ------------------------------------------------------------------------
 async function loadCruises() {
-  const cruises = await api(`/fields/${state.field.id}/cruises`);
+  const cruises = await listAll(`/fields/${state.field.id}/cruises`);
   const list = $("cruise-list");
   list.textContent = "";
   const visits = state.field.grid.map((row) => new Array(row.length).fill(0));

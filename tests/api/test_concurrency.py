@@ -55,11 +55,9 @@ def test_forty_uploads_at_once_are_all_stored(tmp_path: Path) -> None:
                 answers = list(pool.map(lambda kf: kf[1](kf[0]), enumerate(jobs)))
             statuses = sorted({r.status_code for r in answers})
             assert statuses == [201], [r.text for r in answers if r.status_code != 201][:3]
-            readings = api.get(
-                f"/api/fields/{field['id']}/readings", params={"limit": 100_000}
-            ).json()
-            assert len(readings) == 30 * 500
-            assert len(api.get("/api/fields").json()) == 11
+            readings = api.get(f"/api/fields/{field['id']}/readings", params={"limit": 1}).json()
+            assert readings["total"] == 30 * 500
+            assert len(api.get("/api/fields").json()["items"]) == 11
             assert "database is locked" not in server.log.read_text()
     finally:
         server.stop()

@@ -16,7 +16,7 @@ from .conftest import FARM, TOKEN, make_field
 
 
 def field_count(client: TestClient) -> int:
-    return len(client.get("/api/fields").json())
+    return len(client.get("/api/fields").json()["items"])
 
 
 def test_create_list_read_rename(client: TestClient) -> None:
@@ -24,7 +24,7 @@ def test_create_list_read_rename(client: TestClient) -> None:
     assert created["rows"] == 7 and created["cols"] == 12
     assert created["grid"] == FARM
     assert created["counts"]["water"] == 7 and created["counts"]["obstacle"] == 4
-    listed = client.get("/api/fields").json()
+    listed = client.get("/api/fields").json()["items"]
     assert [f["id"] for f in listed] == [created["id"]]
     assert "grid" not in listed[0]
     got = client.get(f"/api/fields/{created['id']}").json()
@@ -172,7 +172,7 @@ def test_upload_limit(settings: Settings) -> None:
         body = b"{" + b" " * 200_000 + b"}"
         r = c.post("/api/fields", content=body, headers={"Content-Type": "application/json"})
         assert r.status_code == 413 and "over the" in r.json()["detail"]
-        assert c.get("/api/fields").json() == []
+        assert c.get("/api/fields").json()["items"] == []
 
 
 def test_writes_need_the_token_reads_do_not(client: TestClient) -> None:

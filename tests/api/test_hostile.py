@@ -41,7 +41,7 @@ def field(api: TestClient) -> dict[str, object]:
 
 
 def readings_count(api: TestClient, field_id: object) -> int:
-    return len(api.get(f"/api/fields/{field_id}/readings").json())
+    return int(api.get(f"/api/fields/{field_id}/readings").json()["total"])
 
 
 def test_times_out_of_range_in_utc_are_named(api: TestClient, field: dict[str, object]) -> None:
@@ -83,14 +83,14 @@ def test_geojson_outside_the_globe_is_refused(api: TestClient) -> None:
             }
         ],
     }
-    before = len(api.get("/api/fields").json())
+    before = len(api.get("/api/fields").json()["items"])
     r = api.post(
         "/api/fields/upload",
         files={"file": ("f.geojson", json.dumps(doc), "application/geo+json")},
         data={"name": "north pole"},
     )
     assert r.status_code == 422 and "latitudes 95..95.001" in r.json()["detail"]
-    assert len(api.get("/api/fields").json()) == before
+    assert len(api.get("/api/fields").json()["items"]) == before
 
 
 def test_json_nested_too_deep_and_routing_errors_have_the_error_shape(api: TestClient) -> None:
@@ -139,14 +139,14 @@ def test_an_image_too_large_to_decode_is_refused_from_its_header(api: TestClient
     png = io.BytesIO()
     Image.new("RGB", (2049, 2049), (0, 160, 0)).save(png, format="PNG")
     assert len(png.getvalue()) < 100_000  # small on the wire, 4.2 M pixels decoded
-    before = len(api.get("/api/fields").json())
+    before = len(api.get("/api/fields").json()["items"])
     r = api.post(
         "/api/fields/upload",
         files={"file": ("big.png", png.getvalue(), "image/png")},
         data={"name": "big"},
     )
     assert r.status_code == 422 and "2049x2049 pixels, over the limit" in r.json()["detail"]
-    assert len(api.get("/api/fields").json()) == before
+    assert len(api.get("/api/fields").json()["items"]) == before
 
 
 def test_csv_rows_and_geojson_features_are_bounded(monkeypatch: pytest.MonkeyPatch) -> None:
@@ -171,4 +171,4 @@ def test_a_plan_beyond_the_work_limit_is_refused_before_it_is_queued(api: TestCl
     body["colony"] = {"ants": 1000, "iterations": 1000}
     r = api.post(f"/api/fields/{big['id']}/plans", json=body)
     assert r.status_code == 422 and "over the server's limit" in r.json()["detail"]
-    assert api.get(f"/api/fields/{big['id']}/plans").json() == []
+    assert api.get(f"/api/fields/{big['id']}/plans").json()["items"] == []

@@ -46,7 +46,7 @@ def test_plan_runs_in_the_background_and_reports_every_round(client: TestClient)
             delivered = pump * (s["flow"] * crossing + s["dwell"])
             assert abs(delivered - s["litres"]) < 1e-3 and 0 <= s["flow"] <= 1
     assert r1["drive"]["metres"] >= r1["length_m"] * 0.9 and r1["drive"]["seconds"] > 0
-    listed = client.get(f"/api/fields/{f['id']}/plans").json()
+    listed = client.get(f"/api/fields/{f['id']}/plans").json()["items"]
     assert [p["id"] for p in listed] == [plan["id"]] and listed[0]["results"] is None
 
 
@@ -70,7 +70,7 @@ def test_bad_plans_are_refused_before_any_job(client: TestClient) -> None:
     r = client.post(f"/api/fields/{walled['id']}/plans", json={"start": [0, 0], "target": [2, 4]})
     assert r.status_code == 422 and r.json()["type"] == "no_path"
     assert "target (2, 4) cannot be reached from start (0, 0)" in r.json()["detail"]
-    assert client.get(f"/api/fields/{f['id']}/plans").json() == []
+    assert client.get(f"/api/fields/{f['id']}/plans").json()["items"] == []
 
 
 def test_cancel_running_and_queued_jobs(client: TestClient) -> None:
@@ -115,10 +115,12 @@ def test_simulated_cruise_feeds_the_next_plan(client: TestClient) -> None:
     assert [0, 2] in cruise["irrigated"] and [1, 3] in cruise["irrigated"]
     readings = client.get(
         f"/api/fields/{f['id']}/readings", params={"sensor_id": "rover-sim"}
-    ).json()
+    ).json()["items"]
     assert len(readings) == len(result["path"])
     assert {(x["row"], x["col"]) for x in readings} == {tuple(c) for c in result["path"]}
-    assert [c["id"] for c in client.get(f"/api/fields/{f['id']}/cruises").json()] == [cruise["id"]]
+    assert [c["id"] for c in client.get(f"/api/fields/{f['id']}/cruises").json()["items"]] == [
+        cruise["id"]
+    ]
     # The next plan starts from that history: round 1 explores, with the decayed loss.
     second = submit(client, f["id"], seed=2)
     wait_job(client, second["job"]["id"])
@@ -136,4 +138,4 @@ def test_simulate_errors(client: TestClient) -> None:
     wait_job(client, plan["job"]["id"])
     r = client.post(f"/api/plans/{plan['id']}/rounds/21/simulate")
     assert r.status_code == 404 and "rounds 1..20, not 21" in r.json()["detail"]
-    assert client.get(f"/api/fields/{f['id']}/cruises").json() == []
+    assert client.get(f"/api/fields/{f['id']}/cruises").json()["items"] == []

@@ -40,7 +40,9 @@ def test_batch_readings_map_to_cells_and_convert_moisture(client: TestClient) ->
     batch = [reading(f, 3, 4, 0.7), reading(f, 5, 9, 25.0, kind="moisture")]
     r = client.post(f"/api/fields/{f['id']}/readings", json={"readings": batch})
     assert r.status_code == 201 and r.json()["stored"] == 2
-    got = sorted(client.get(f"/api/fields/{f['id']}/readings").json(), key=lambda x: x["row"])
+    got = sorted(
+        client.get(f"/api/fields/{f['id']}/readings").json()["items"], key=lambda x: x["row"]
+    )
     assert [(x["row"], x["col"]) for x in got] == [(3, 4), (5, 9)]
     assert got[0]["drought"] == 0.7
     assert got[1]["drought"] == (35.0 - 25.0) / (35.0 - 15.0)  # 0.5
@@ -64,7 +66,7 @@ def test_bad_readings_name_the_one_at_fault_and_store_nothing(client: TestClient
         "outside field"
         in client.post(f"/api/fields/{f['id']}/readings", json={"readings": [far]}).json()["detail"]
     )
-    assert client.get(f"/api/fields/{f['id']}/readings").json() == []
+    assert client.get(f"/api/fields/{f['id']}/readings").json()["items"] == []
 
 
 def csv_text(f: dict, n: int, broken: int | None = None) -> str:
@@ -85,20 +87,22 @@ def test_csv_upload_and_time_filters(client: TestClient) -> None:
         f"/api/fields/{f['id']}/readings/csv", files={"file": ("r.csv", csv_text(f, 30))}
     )
     assert r.status_code == 201 and r.json()["stored"] == 30
-    everything = client.get(f"/api/fields/{f['id']}/readings").json()
+    everything = client.get(f"/api/fields/{f['id']}/readings").json()["items"]
     assert len(everything) == 30
     assert everything[0]["measured_at"] >= everything[-1]["measured_at"]  # newest first
     # 06:00+02:00 is 04:00 UTC: days 3..5 inclusive hold readings k % 9 in {2, 3, 4}.
     window = client.get(
         f"/api/fields/{f['id']}/readings",
         params={"since": "2026-06-03T00:00:00Z", "until": "2026-06-05T23:59:59Z"},
-    ).json()
+    ).json()["items"]
     assert len(window) == sum(1 for k in range(30) if k % 9 in (2, 3, 4))
     assert all(
         x["measured_at"].startswith(("2026-06-03T04", "2026-06-04T04", "2026-06-05T04"))
         for x in window
     )
-    one = client.get(f"/api/fields/{f['id']}/readings", params={"sensor_id": "probe-2"}).json()
+    one = client.get(f"/api/fields/{f['id']}/readings", params={"sensor_id": "probe-2"}).json()[
+        "items"
+    ]
     assert len(one) == 10
 
 
@@ -109,7 +113,7 @@ def test_csv_with_a_broken_line_stores_nothing_and_names_it(client: TestClient) 
     )
     assert r.status_code == 422
     assert r.json()["detail"].startswith("line 17: lat:"), r.json()
-    assert client.get(f"/api/fields/{f['id']}/readings").json() == []
+    assert client.get(f"/api/fields/{f['id']}/readings").json()["items"] == []
     short = "sensor_id,measured_at,lat,lon,value,kind\ns1,2026-06-01T00:00:00Z,20.0\n"
     r = client.post(f"/api/fields/{f['id']}/readings/csv", files={"file": ("r.csv", short)})
     assert r.status_code == 422 and "line 2: expected 6 columns" in r.json()["detail"]

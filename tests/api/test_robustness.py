@@ -35,9 +35,9 @@ def test_garbage_bodies_are_4xx(client: TestClient, url: str, body: bytes) -> No
     )
     assert 400 <= r.status_code < 500, (r.status_code, r.text)
     assert r.json()["detail"]
-    assert len(client.get("/api/fields").json()) == 1
-    assert client.get(f"/api/fields/{f['id']}/plans").json() == []
-    assert client.get(f"/api/fields/{f['id']}/readings").json() == []
+    assert len(client.get("/api/fields").json()["items"]) == 1
+    assert client.get(f"/api/fields/{f['id']}/plans").json()["items"] == []
+    assert client.get(f"/api/fields/{f['id']}/readings").json()["items"] == []
 
 
 @pytest.mark.parametrize(

@@ -40,7 +40,7 @@ def test_backup_of_a_running_server_has_every_committed_field(tmp_path: Path) ->
     restored = fieldant(fresh, "restore", str(copy))
     assert restored.returncode == 0, restored.stderr
     with running_server(fresh, FIELDANT_DEMO_FIELD="false") as server, server.client() as api:
-        assert [f["name"] for f in api.get("/api/fields").json()] == names
+        assert [f["name"] for f in api.get("/api/fields").json()["items"]] == names
 
 
 def test_restore_refuses_a_file_that_is_not_a_fieldant_database(tmp_path: Path) -> None:

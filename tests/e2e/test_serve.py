@@ -30,7 +30,7 @@ FIELD = "\n".join(
 
 def test_from_upload_to_finished_plans(tmp_path: Path) -> None:
     with running_server(tmp_path) as server, server.client() as api:
-        fields = api.get("/api/fields").json()
+        fields = api.get("/api/fields").json()["items"]
         assert [f["name"] for f in fields] == ["Demo farm"]  # created on first start
         assert (
             httpx.post(server.url + "/api/fields", json={"name": "x", "grid": [".."]}).status_code
@@ -106,4 +106,4 @@ def test_a_job_survives_a_server_killed_mid_job(tmp_path: Path) -> None:
         assert seen[restarted:] == sorted(seen[restarted:]), seen
         got = api.get(f"/api/plans/{plan['id']}").json()
         assert len(got["results"]) == 3 and got["results"][2]["path"][-1] == [39, 39]
-        assert [f["name"] for f in api.get("/api/fields").json()] == ["open"]
+        assert [f["name"] for f in api.get("/api/fields").json()["items"]] == ["open"]

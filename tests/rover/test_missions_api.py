@@ -157,7 +157,7 @@ def test_upload_drive_record_and_plan_again(stack: dict[str, Any]) -> None:
         assert after["pump"] == 0.0
         refused = api.post(f"/api/missions/{mission['id']}/stop")
         assert refused.status_code == 409 and "has ended (complete)" in refused.json()["detail"]
-    cruises = api.get(f"/api/fields/{field['id']}/cruises").json()
+    cruises = api.get(f"/api/fields/{field['id']}/cruises").json()["items"]
     assert len(cruises) == 1
     cruise = cruises[0]
     assert cruise["mode"] == "driven" and cruise["status"] == "complete"
@@ -172,7 +172,9 @@ def test_upload_drive_record_and_plan_again(stack: dict[str, Any]) -> None:
     planned = {tuple(c) for c in result["path"]}
     assert len(irrigated) >= len(planned) // 2
     assert all(min(max(abs(a - p), abs(b - q)) for p, q in planned) <= 2 for a, b in irrigated)
-    readings = api.get(f"/api/fields/{field['id']}/readings", params={"sensor_id": "rover"}).json()
+    readings = api.get(f"/api/fields/{field['id']}/readings", params={"sensor_id": "rover"}).json()[
+        "items"
+    ]
     assert len(readings) == cruise["readings_taken"] > 5
     cells = [(r["row"], r["col"]) for r in readings]
     assert len(cells) == len(set(cells))  # one reading per cell and cruise
@@ -279,7 +281,8 @@ def test_stop_holds_and_a_vehicle_gone_too_long_interrupts(stack: dict[str, Any]
         finally:
             os.kill(sim.pid, signal.SIGCONT)
     cruises = {
-        c["extra"]["mission_id"]: c for c in api.get(f"/api/fields/{field['id']}/cruises").json()
+        c["extra"]["mission_id"]: c
+        for c in api.get(f"/api/fields/{field['id']}/cruises").json()["items"]
     }
     stopped_cruise = cruises[mission["id"]]
     assert stopped_cruise["status"] == "stopped"
@@ -316,7 +319,7 @@ def test_a_server_killed_mid_mission_takes_it_up_again(tmp_path: Path) -> None:
                 assert api.get(f"/api/missions/{mission['id']}").json()["state"] == "running"
                 stop = api.post(f"/api/missions/{mission['id']}/stop")
                 assert stop.status_code == 200 and stop.json()["state"] == "stopped", stop.text
-                cruise = api.get(f"/api/fields/{field['id']}/cruises").json()[-1]
+                cruise = api.get(f"/api/fields/{field['id']}/cruises").json()["items"][-1]
                 assert cruise["extra"]["mission_id"] == mission["id"]
                 times = [row[0] for row in cruise["extra"]["track"]]
                 assert times[-1] - times[0] > 5  # the track from before the kill is kept
@@ -341,7 +344,7 @@ def test_a_rover_that_runs_off_its_route_is_put_back_on_it(stack: dict[str, Any]
     assert done["state"] == "complete", done
     cruise = next(
         c
-        for c in api.get(f"/api/fields/{field['id']}/cruises").json()
+        for c in api.get(f"/api/fields/{field['id']}/cruises").json()["items"]
         if c["extra"]["mission_id"] == mission["id"]
     )
     georef = GeoReference(LAT0, LON0, 1.0)
@@ -378,7 +381,7 @@ def test_a_rover_running_into_keep_out_ground_is_held_at_once(tmp_path: Path) ->
             assert api.post(f"/api/missions/{mission['id']}/start").status_code == 200
             done = wait_for(lambda: ended(api, mission["id"]), 120, "the mission to end")
             assert done["state"] == "complete", done
-            cruise = api.get(f"/api/fields/{field['id']}/cruises").json()[-1]
+            cruise = api.get(f"/api/fields/{field['id']}/cruises").json()["items"][-1]
         grid = parse_text("\n".join(FARM))
         track = np.array(cruise["extra"]["track"])
         r, c = GeoReference(LAT0, LON0, 1.0).latlon_to_grid(track[:, 1], track[:, 2])

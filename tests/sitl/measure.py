@@ -154,7 +154,7 @@ def _drive(
         driven_s = time.monotonic() - began
     cruise = next(
         c
-        for c in api.get(f"/api/fields/{field['id']}/cruises").json()
+        for c in api.get(f"/api/fields/{field['id']}/cruises").json()["items"]
         if c["extra"]["mission_id"] == mission["id"]
     )
     grid = parse_text("\n".join(grid_rows))
@@ -166,6 +166,7 @@ def _drive(
         watered[a, b] = True
     if save is not None:
         detail = {"mission": mission, "cruise": cruise, "plan_round": result}
+        save.mkdir(parents=True, exist_ok=True)
         (save / f"{name}.detail.json").write_text(json.dumps(detail))
         (save / f"{name}.server.log").write_text(server.log.read_text(errors="replace"))
     lat_sorted = sorted(crowd.latencies)

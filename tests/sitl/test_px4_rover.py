@@ -107,7 +107,7 @@ def test_px4_drives_the_default_plan_and_the_cruise_is_recorded(sitl: dict[str, 
     assert lost == []  # a healthy vehicle is never lost
     cruise = next(
         c
-        for c in api.get(f"/api/fields/{field['id']}/cruises").json()
+        for c in api.get(f"/api/fields/{field['id']}/cruises").json()["items"]
         if c["extra"]["mission_id"] == mission["id"]
     )
     grid = parse_text("\n".join(FIELD))
@@ -120,7 +120,9 @@ def test_px4_drives_the_default_plan_and_the_cruise_is_recorded(sitl: dict[str, 
     watered = np.zeros(grid.shape, dtype=bool)
     for a, b in cruise["irrigated"]:
         watered[a, b] = True
-    readings = api.get(f"/api/fields/{field['id']}/readings", params={"sensor_id": "rover"}).json()
+    readings = api.get(f"/api/fields/{field['id']}/readings", params={"sensor_id": "rover"}).json()[
+        "items"
+    ]
     truth = drought_truth(grid, 0)
     print(
         f"\nPX4 SITL: {driven_s:.0f} s driven (forecast {mission['seconds']:.0f} s), "

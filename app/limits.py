@@ -1,0 +1,30 @@
+"""The limits and defaults a plan request has, the same for the API and the CLI.
+
+The planner checks its own (wider) ranges; these are what the product accepts, sized so a
+plan on the largest field stays within a working day on a farm computer.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class Limits:
+    #: cruises one plan holds
+    rounds: int = 20
+    ants: int = 1000
+    iterations: int = 1000
+    #: largest seed (a 31-bit integer, so every language's client can hold it)
+    seed: int = 2**31 - 1
+    #: cells either side of the route the rover sprays
+    spray_radius: int = 5
+    #: a field's rows or columns
+    side: int = 1000
+
+
+LIMITS = Limits()
+
+#: The seed of a plan request that gives none: plans are reproducible by default (the same
+#: field, request and history give the same routes), and the plan reports its seed.
+DEFAULT_SEED = 0
