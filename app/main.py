@@ -131,6 +131,9 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         summary="Precision-irrigation planning for small farm rovers",
         version="0.1.0",
         lifespan=lifespan,
+        # Operation ids are the route functions' names (unique): a generated client
+        # calls `list_fields`, not `list_fields_api_fields_get`.
+        generate_unique_id_function=lambda route: route.name,
     )
     install_handlers(app)
     form_room = 64 * 1024  # multipart headers and form fields around the file

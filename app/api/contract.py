@@ -30,7 +30,10 @@ _ERROR_REF = {"$ref": "#/components/schemas/ErrorBody"}
 
 
 PNG: dict[int | str, dict[str, Any]] = {
-    200: {"content": {"image/png": {}}, "description": "A PNG picture"}
+    200: {
+        "content": {"image/png": {"schema": {"type": "string", "format": "binary"}}},
+        "description": "A PNG picture",
+    }
 }
 
 

@@ -1,14 +1,27 @@
 from __future__ import annotations
 
 from datetime import datetime
-from typing import Annotated, Literal
+from enum import StrEnum
+from typing import Annotated
 
 from pydantic import Field
 
 from app.schemas.common import Instant, Latitude, Longitude, Read, Strict
 
-Kind = Literal["drought", "moisture"]
-Source = Literal["probe", "rover"]
+
+class Kind(StrEnum):
+    """``drought``: an index in [0, 1]; ``moisture``: volumetric water content in %."""
+
+    drought = "drought"
+    moisture = "moisture"
+
+
+class Source(StrEnum):
+    """``probe``: readings uploaded by hand or by fixed sensors; ``rover``: the rover's
+    sensor during a cruise (one reading per cell and cruise)."""
+
+    probe = "probe"
+    rover = "rover"
 
 
 class ReadingCreate(Strict):
@@ -19,7 +32,7 @@ class ReadingCreate(Strict):
     lat: Latitude
     lon: Longitude
     value: Annotated[float, Field(ge=0, le=100)]
-    kind: Kind = "drought"
+    kind: Kind = Kind.drought
 
 
 class ReadingBatch(Strict):

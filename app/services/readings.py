@@ -8,7 +8,7 @@ import math
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from datetime import datetime
-from typing import Literal, TypeVar
+from typing import TypeVar
 
 import numpy as np
 from numpy.typing import NDArray
@@ -151,7 +151,7 @@ class ReadingFilter:
     until: datetime | None = None
     sensor_id: str | None = None
     kind: str | None = None
-    source: Literal["probe", "rover"] | None = None
+    source: str | None = None
 
     def apply(self, stmt: Select[Selected]) -> Select[Selected]:
         if self.since is not None:
