@@ -13,6 +13,8 @@ class AppError(Exception):
     def __init__(self, detail: str) -> None:
         super().__init__(detail)
         self.detail = detail
+        #: HTTP headers the response must carry (``Allow``, ``WWW-Authenticate``)
+        self.headers: dict[str, str] = {}
 
 
 class NotFound(AppError):
@@ -38,6 +40,19 @@ class TooLarge(AppError):
 class Unauthorized(AppError):
     status_code = 401
     type = "unauthorized"
+
+    def __init__(self, detail: str) -> None:
+        super().__init__(detail)
+        self.headers = {"WWW-Authenticate": "Bearer"}
+
+
+class MethodNotAllowed(AppError):
+    status_code = 405
+    type = "method_not_allowed"
+
+    def __init__(self, detail: str, allowed: list[str]) -> None:
+        super().__init__(detail)
+        self.headers = {"Allow": ", ".join(allowed)}
 
 
 class RoverUnavailable(AppError):

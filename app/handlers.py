@@ -13,7 +13,7 @@ from fastapi.responses import JSONResponse
 from starlette.exceptions import HTTPException as StarletteHTTPException
 from starlette.routing import Match, Mount
 
-from app.errors import AppError, TooLarge, Unauthorized
+from app.errors import AppError, MethodNotAllowed, NotFound, TooLarge
 from planner import CellError, NoPathError, PlannerError, SearchError
 
 _HTTP_TYPES = {400: "bad_request", 404: "not_found", 405: "method_not_allowed"}
@@ -87,9 +87,8 @@ def _location(loc: tuple[Any, ...]) -> str:
 def install_handlers(app: FastAPI) -> None:
     @app.exception_handler(AppError)
     async def _app_error(_request: Request, exc: AppError) -> JSONResponse:
-        headers = {"WWW-Authenticate": "Bearer"} if isinstance(exc, Unauthorized) else None
         return JSONResponse(
-            error_body(exc.type, exc.detail), status_code=exc.status_code, headers=headers
+            error_body(exc.type, exc.detail), status_code=exc.status_code, headers=exc.headers
         )
 
     @app.exception_handler(PlannerError)
@@ -110,24 +109,46 @@ def install_handlers(app: FastAPI) -> None:
         kind = _HTTP_TYPES.get(exc.status_code, "error")
         headers = exc.headers
         detail = str(exc.detail)
-        if exc.status_code == 405:
-            allowed = _allowed_methods(request)
-            headers = {**(headers or {}), "Allow": ", ".join(allowed)}
-            detail = (
-                f"{request.method} is not allowed on {request.url.path}: use {', '.join(allowed)}"
-            )
+        if exc.status_code == 405:  # the dashboard's static files: API paths never get here
+            headers = {**(headers or {}), "Allow": "GET, HEAD"}
+            detail = f"{request.method} is not allowed on {request.url.path}: use GET"
         return JSONResponse(error_body(kind, detail), status_code=exc.status_code, headers=headers)
 
 
-def _allowed_methods(request: Request) -> list[str]:
-    """Every method some route of this path takes (Starlette names only the first route's:
-    FastAPI makes one route per method)."""
-    api = [r for r in request.app.router.routes if not isinstance(r, Mount)]
+def allowed_methods(request: Request) -> list[str]:
+    """Every method some API route of this path takes (Starlette names only the first
+    route's: FastAPI makes one route per method)."""
+    api = [
+        r
+        for r in request.app.router.routes
+        if not isinstance(r, Mount) and getattr(r, "name", None) != "no_such_endpoint"
+    ]
     return [
         method
         for method in ("DELETE", "GET", "HEAD", "PATCH", "POST", "PUT")
         if any(r.matches({**request.scope, "method": method})[0] == Match.FULL for r in api)
     ]
+
+
+def install_fallback(app: FastAPI) -> None:
+    """Below every API route: an ``/api`` path no route takes is a 404, or a 405 naming the
+    methods its routes do take, in the one error body (never the dashboard's files)."""
+
+    async def no_such_endpoint(request: Request) -> None:
+        allowed = allowed_methods(request)
+        if allowed:
+            raise MethodNotAllowed(
+                f"{request.method} is not allowed on {request.url.path}: use {', '.join(allowed)}",
+                allowed,
+            )
+        raise NotFound(f"no API endpoint {request.url.path}")
+
+    app.add_api_route(
+        "/api/{rest:path}",
+        no_such_endpoint,
+        methods=["DELETE", "GET", "HEAD", "OPTIONS", "PATCH", "POST", "PUT"],
+        include_in_schema=False,
+    )
 
 
 def _jsonable(errors: Any) -> list[dict[str, Any]]:

@@ -16,7 +16,7 @@ from app.api import api_router
 from app.api.contract import openapi_with_errors
 from app.config import Settings, get_settings
 from app.db import make_engine, session_factory, session_scope
-from app.handlers import BodyLimit, install_handlers
+from app.handlers import BodyLimit, install_fallback, install_handlers
 from app.jobs.runner import LocalWorkerPool
 from app.migrate import upgrade_to_head
 from app.rover.link import LinkHooks, PumpWiring, RoverLink
@@ -139,6 +139,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     form_room = 64 * 1024  # multipart headers and form fields around the file
     app.add_middleware(BodyLimit, limit_bytes=int(settings.max_upload_mb * 2**20) + form_room)
     app.include_router(api_router)
+    install_fallback(app)
     app.openapi = lambda: openapi_with_errors(app)  # type: ignore[method-assign]
     app.mount("/", StaticFiles(directory=STATIC_DIR, html=True), name="dashboard")
     return app

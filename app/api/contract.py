@@ -39,20 +39,29 @@ PNG: dict[int | str, dict[str, Any]] = {
 
 def event_stream(description: str, **events: type[BaseModel]) -> dict[int | str, dict[str, Any]]:
     """A ``text/event-stream`` 200: its events by name and the model of each one's JSON
-    ``data`` (in ``x-events``: OpenAPI 3.1 has no field for a stream's items)."""
+    ``data``."""
     names = ", ".join(f"`{name}` ({model.__name__})" for name, model in events.items())
+    one_event = [
+        {
+            "type": "object",
+            "required": ["event", "data"],
+            "properties": {
+                "event": {"const": name},
+                "data": {
+                    "type": "string",
+                    "contentMediaType": "application/json",
+                    "contentSchema": {"$ref": f"#/components/schemas/{model.__name__}"},
+                },
+            },
+        }
+        for name, model in events.items()
+    ]
     return {
         200: {
             "description": f"{description} Events: {names}.",
-            "content": {
-                "text/event-stream": {
-                    "schema": {"type": "string"},
-                    "x-events": {
-                        name: {"$ref": f"#/components/schemas/{model.__name__}"}
-                        for name, model in events.items()
-                    },
-                }
-            },
+            # `itemSchema`: each event, as OpenAPI 3.2 describes event streams (3.1 has
+            # no field for it; tools that know 3.2, Schemathesis among them, read it).
+            "content": {"text/event-stream": {"itemSchema": {"oneOf": one_event}}},
         }
     }
 

@@ -99,18 +99,19 @@ async def upload_field(
     return await run_in_threadpool(_created, response, field)
 
 
-@router.get("/{field_id}")
+# ``:int``: "/fields/upload" must never be read as field "upload" (a PATCH there is a 405).
+@router.get("/{field_id:int}")
 def read_field(session: SessionDep, field_id: int) -> FieldDetail:
     return _detail(fields.get(session=session, field_id=field_id))
 
 
-@router.patch("/{field_id}", dependencies=[WriteAccess])
+@router.patch("/{field_id:int}", dependencies=[WriteAccess])
 def rename_field(session: SessionDep, field_id: int, data: FieldUpdate) -> FieldDetail:
     return _detail(fields.rename(session=session, field_id=field_id, name=data.name))
 
 
 @router.delete(
-    "/{field_id}",
+    "/{field_id:int}",
     status_code=status.HTTP_204_NO_CONTENT,
     dependencies=[WriteAccess],
     responses=errors(409),
@@ -124,7 +125,7 @@ def delete_field(
 
 
 @router.get(
-    "/{field_id}/map.png",
+    "/{field_id:int}/map.png",
     response_class=Response,
     responses=PNG,
 )

@@ -6,7 +6,7 @@ import numpy as np
 from fastapi import APIRouter, Depends, File, Query, Request, Response, UploadFile, status
 from fastapi.concurrency import run_in_threadpool
 
-from app.api.contract import PNG
+from app.api.contract import PNG, location
 from app.api.paging import WindowDep, page_body
 from app.api.uploads import read_limited
 from app.deps import CpuDep, SessionDep, SettingsDep, WriteAccess
@@ -27,17 +27,37 @@ from planner import PlanParams, drought_grid
 router = APIRouter(prefix="/fields/{field_id}", tags=["readings"])
 
 
-@router.post("/readings", status_code=status.HTTP_201_CREATED, dependencies=[WriteAccess])
-def add_readings(session: SessionDep, field_id: int, batch: ReadingBatch) -> ReadingsStored:
-    """Store a batch of readings: all of them, or none if one is bad."""
-    field = fields.get(session=session, field_id=field_id)
-    stored = readings.add_batch(session=session, field=field, items=batch.readings)
+STORED: dict[int | str, dict[str, Any]] = {
+    201: {"description": "Stored", "headers": location("the field's readings, newest first")}
+}
+
+
+def _stored(response: Response, field_id: int, stored: int) -> ReadingsStored:
+    response.headers["Location"] = f"/api/fields/{field_id}/readings"
     return ReadingsStored(stored=stored, field_id=field_id)
 
 
-@router.post("/readings/csv", status_code=status.HTTP_201_CREATED, dependencies=[WriteAccess])
+@router.post(
+    "/readings", status_code=status.HTTP_201_CREATED, dependencies=[WriteAccess], responses=STORED
+)
+def add_readings(
+    session: SessionDep, response: Response, field_id: int, batch: ReadingBatch
+) -> ReadingsStored:
+    """Store a batch of readings: all of them, or none if one is bad."""
+    field = fields.get(session=session, field_id=field_id)
+    stored = readings.add_batch(session=session, field=field, items=batch.readings)
+    return _stored(response, field_id, stored)
+
+
+@router.post(
+    "/readings/csv",
+    status_code=status.HTTP_201_CREATED,
+    dependencies=[WriteAccess],
+    responses=STORED,
+)
 async def upload_readings_csv(
     session: SessionDep,
+    response: Response,
     settings: SettingsDep,
     cpu: CpuDep,
     field_id: int,
@@ -54,7 +74,7 @@ async def upload_readings_csv(
     stored = await run_in_threadpool(
         readings.add_parsed, session=session, field=field, items=items, where=where
     )
-    return ReadingsStored(stored=stored, field_id=field_id)
+    return _stored(response, field_id, stored)
 
 
 def reading_filter(

@@ -1,9 +1,11 @@
 from __future__ import annotations
 
+import re
 from datetime import UTC, datetime
 from typing import Annotated, Generic, TypeVar
 
-from pydantic import AfterValidator, AwareDatetime, BaseModel, ConfigDict, Field
+from pydantic import AfterValidator, AwareDatetime, BaseModel, BeforeValidator, ConfigDict, Field
+from pydantic import Strict as StrictMarker
 
 
 class Strict(BaseModel):
@@ -39,13 +41,44 @@ def _in_utc(value: datetime) -> datetime:
         raise ValueError("the time is out of range once converted to UTC") from None
 
 
-#: A point in time with its zone (ISO 8601), stored in UTC.
-Instant = Annotated[AwareDatetime, AfterValidator(_in_utc)]
+_ISO_DATE = re.compile(r"\d{4}-\d{2}-\d{2}")
 
-CellIndex = Annotated[int, Field(ge=0, le=100_000)]
+
+def _iso_text(value: object) -> object:
+    # Pydantic also reads numbers (and numeric text) as Unix times: "until=0.5" would be
+    # 1970. The schema says ISO 8601, so only that is accepted.
+    if isinstance(value, datetime):
+        return value
+    if not (isinstance(value, str) and _ISO_DATE.match(value)):
+        raise ValueError("expected an ISO 8601 time with its zone, like 2026-06-01T08:00:00Z")
+    return value
+
+
+#: A point in time with its zone (ISO 8601), stored in UTC.
+Instant = Annotated[AwareDatetime, BeforeValidator(_iso_text), AfterValidator(_in_utc)]
+
+#: A JSON number in a request is a number: not ``true`` (lax pydantic reads it as 1) and
+#: not ``"2"`` (the schema says number). CSV text goes through ``model_validate_strings``.
+Number = StrictMarker()
+
+CellIndex = Annotated[int, Number, Field(ge=0, le=100_000)]
 Cell = tuple[CellIndex, CellIndex]
-Latitude = Annotated[float, Field(gt=-90, lt=90, description="degrees, WGS84")]
-Longitude = Annotated[float, Field(ge=-180, le=180, description="degrees, WGS84")]
+Latitude = Annotated[float, Number, Field(gt=-90, lt=90, description="degrees, WGS84")]
+Longitude = Annotated[float, Number, Field(ge=-180, le=180, description="degrees, WGS84")]
+
+
+# Fixed-length rows of response tables. Lists rather than tuples: the JSON Schema of a
+# tuple (``prefixItems``) inside an array trips Schemathesis' schema loader, and clients
+# read both alike.
+#: ``[row, col]``
+CellRow = Annotated[list[int], Field(min_length=2, max_length=2)]
+#: ``[lat, lon]``
+LatLon = Annotated[list[float], Field(min_length=2, max_length=2)]
+#: ``[Unix time s, lat, lon, pump flow]``
+TrackPoint = Annotated[list[float], Field(min_length=4, max_length=4)]
+#: ``[row, col, litres]``
+CellLitres = Annotated[list[float], Field(min_length=3, max_length=3)]
+
 
 # Hainan University's teaching farm, where the paper's robot was tested.
 DEFAULT_LAT = 20.0586

@@ -5,7 +5,7 @@ from enum import StrEnum
 
 from pydantic import Field
 
-from app.schemas.common import Cell, Read
+from app.schemas.common import CellLitres, CellRow, Read, TrackPoint
 from app.schemas.mission import Forecast
 
 
@@ -35,11 +35,11 @@ class CruiseDetails(Read):
         default=None, description="deepest the rover went into water, obstacles or off the field"
     )
     forecast: Forecast | None = Field(default=None, description="what the mission forecast")
-    track: list[tuple[float, float, float, float]] | None = Field(
-        default=None, description="the driven track: (Unix time s, lat, lon, pump flow), thinned"
+    track: list[TrackPoint] | None = Field(
+        default=None, description="the driven track: [Unix time s, lat, lon, pump flow], thinned"
     )
-    litres_per_cell: list[tuple[int, int, float]] | None = Field(
-        default=None, description="(row, col, litres) of every watered cell"
+    litres_per_cell: list[CellLitres] | None = Field(
+        default=None, description="[row, col, litres] of every watered cell"
     )
     reason: str | None = None
 
@@ -51,8 +51,8 @@ class CruiseRead(Read):
     round: int | None
     mode: CruiseMode
     status: CruiseStatus
-    path: list[Cell]
-    irrigated: list[Cell]
+    path: list[CellRow] = Field(description="[row, col] of the cells driven")
+    irrigated: list[CellRow] = Field(description="[row, col] of the cells watered")
     litres: float
     readings_taken: int
     started_at: datetime

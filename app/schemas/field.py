@@ -5,12 +5,14 @@ from typing import Annotated
 
 from pydantic import Field, model_validator
 
-from app.schemas.common import DEFAULT_LAT, DEFAULT_LON, Latitude, Longitude, Strict
+from app.schemas.common import DEFAULT_LAT, DEFAULT_LON, Latitude, Longitude, Number, Strict
 
 Name = Annotated[str, Field(min_length=1, max_length=200)]
-CellSize = Annotated[float, Field(gt=0, le=1000, description="cell edge in metres")]
-Rotation = Annotated[float, Field(ge=-360, le=360, description="degrees clockwise from north")]
-Percent = Annotated[float, Field(gt=0, le=100, description="volumetric water content, %")]
+CellSize = Annotated[float, Number, Field(gt=0, le=1000, description="cell edge in metres")]
+Rotation = Annotated[
+    float, Number, Field(ge=-360, le=360, description="degrees clockwise from north")
+]
+Percent = Annotated[float, Number, Field(gt=0, le=100, description="volumetric water content, %")]
 
 
 class FieldBase(Strict):
@@ -36,7 +38,9 @@ class FieldCreate(FieldBase):
     """A field from a JSON body: ``grid`` holds one text row per string (``#=c~.``)."""
 
     grid: Annotated[
-        list[Annotated[str, Field(max_length=2000)]], Field(min_length=1, max_length=2000)
+        # No pattern: the map parser names the unknown character and where it is.
+        list[Annotated[str, Field(min_length=1, max_length=2000)]],
+        Field(min_length=1, max_length=2000),
     ]
 
 

@@ -6,7 +6,7 @@ from enum import StrEnum
 from pydantic import Field
 
 from app.rover.builder import BuiltMission
-from app.schemas.common import Read
+from app.schemas.common import LatLon, Read
 
 
 class MissionState(StrEnum):
@@ -76,12 +76,12 @@ class MissionPreview(Read):
     seconds: float
     litres: float
     incursion_m: float
-    route: list[tuple[float, float]] = Field(description="waypoints (lat, lon)")
+    route: list[LatLon] = Field(description="[lat, lon] of every waypoint")
 
     @classmethod
     def of(cls, built: BuiltMission) -> MissionPreview:
         f = built.forecast()
-        route = [(it.x / 1e7, it.y / 1e7) for it in built.items if it.command == 16]
+        route = [[it.x / 1e7, it.y / 1e7] for it in built.items if it.command == 16]
         return cls(
             count=len(built.items),
             waypoints=built.waypoints,

@@ -7,33 +7,33 @@ from typing import Annotated, Literal
 from pydantic import Field
 
 from app.limits import DEFAULT_SEED, LIMITS
-from app.schemas.common import Cell, Read, Strict
+from app.schemas.common import Cell, CellRow, LatLon, Number, Read, Strict
 from app.schemas.job import JobRead
 
 
 class ColonySettings(Strict):
     """Colony parameters (docs/PLANNER.md defaults)."""
 
-    ants: Annotated[int, Field(ge=1, le=LIMITS.ants)] = 100
-    iterations: Annotated[int, Field(ge=1, le=LIMITS.iterations)] = 100
-    alpha: Annotated[float, Field(ge=0, le=10)] = 1.0
-    beta: Annotated[float, Field(ge=0, le=10)] = 1.0
-    rho: Annotated[float, Field(gt=0, le=1)] = 0.2
-    q0: Annotated[float, Field(ge=0, le=1)] = 0.2
-    elite: Annotated[float, Field(ge=0, le=1000)] = 10.0
-    kappa: Annotated[float, Field(ge=0, le=1)] = 0.5
+    ants: Annotated[int, Number, Field(ge=1, le=LIMITS.ants)] = 100
+    iterations: Annotated[int, Number, Field(ge=1, le=LIMITS.iterations)] = 100
+    alpha: Annotated[float, Number, Field(ge=0, le=10)] = 1.0
+    beta: Annotated[float, Number, Field(ge=0, le=10)] = 1.0
+    rho: Annotated[float, Number, Field(gt=0, le=1)] = 0.2
+    q0: Annotated[float, Number, Field(ge=0, le=1)] = 0.2
+    elite: Annotated[float, Number, Field(ge=0, le=1000)] = 10.0
+    kappa: Annotated[float, Number, Field(ge=0, le=1)] = 0.5
 
 
 class PlanCreate(Strict):
     start: Cell
     target: Cell
-    rounds: Annotated[int, Field(ge=1, le=LIMITS.rounds)] = 1
+    rounds: Annotated[int, Number, Field(ge=1, le=LIMITS.rounds)] = 1
     algorithm: Literal["bayes", "classic"] = "bayes"
-    seed: Annotated[int, Field(ge=0, le=LIMITS.seed)] = DEFAULT_SEED
+    seed: Annotated[int, Number, Field(ge=0, le=LIMITS.seed)] = DEFAULT_SEED
     colony: ColonySettings = ColonySettings()
-    spray_radius: Annotated[int, Field(ge=0, le=LIMITS.spray_radius)] = 1
-    tank_litres: Annotated[float, Field(gt=0, le=10_000)] = 20.0
-    litres_per_m2: Annotated[float, Field(gt=0, le=100)] = 1.0
+    spray_radius: Annotated[int, Number, Field(ge=0, le=LIMITS.spray_radius)] = 1
+    tank_litres: Annotated[float, Number, Field(gt=0, le=10_000)] = 20.0
+    litres_per_m2: Annotated[float, Number, Field(gt=0, le=100)] = 1.0
 
 
 class PlanStatus(StrEnum):
@@ -95,15 +95,15 @@ class Drive(Read):
     incursion_m: float
     sprayed_cells: int
     waypoints: list[DriveWaypoint]
-    track: list[tuple[float, float]]
+    track: list[LatLon] = Field(description="[lat, lon] of the track, thinned")
 
 
 class RoundResult(Read):
     """One cruise of a plan. Lengths without a unit are in cells; ``*_m`` in metres."""
 
     round: int
-    path: list[Cell]
-    latlon: list[tuple[float, float]]
+    path: list[CellRow] = Field(description="[row, col] of every route cell")
+    latlon: list[LatLon] = Field(description="[lat, lon] of every route cell")
     length: float
     length_m: float
     optimal_length: float

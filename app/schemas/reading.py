@@ -6,7 +6,7 @@ from typing import Annotated
 
 from pydantic import Field
 
-from app.schemas.common import Instant, Latitude, Longitude, Read, Strict
+from app.schemas.common import Instant, Latitude, Longitude, Number, Read, Strict
 
 
 class Kind(StrEnum):
@@ -31,7 +31,7 @@ class ReadingCreate(Strict):
     measured_at: Instant
     lat: Latitude
     lon: Longitude
-    value: Annotated[float, Field(ge=0, le=100)]
+    value: Annotated[float, Number, Field(ge=0, le=100)]
     kind: Kind = Kind.drought
 
 

@@ -1,5 +1,7 @@
 from __future__ import annotations
 
+from typing import Annotated
+
 from pydantic import Field
 
 from app.schemas.common import Read
@@ -17,7 +19,9 @@ class RoverStateRead(Read):
     armed: bool | None
     mode: str | None = Field(description="PX4 flight mode, e.g. MISSION, HOLD")
     battery: float | None = Field(description="remaining, 0..1")
-    home: tuple[float, float] | None = Field(description="(lat, lon)")
+    home: Annotated[list[float], Field(min_length=2, max_length=2)] | None = Field(
+        description="[lat, lon]"
+    )
     pump: float | None = Field(description="pump flow, 0..1")
     drought: float | None = Field(description="the rover's drought sensor, 0..1")
     mission_id: int | None

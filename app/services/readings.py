@@ -106,7 +106,7 @@ def parse_csv(text: str) -> tuple[list[ReadingCreate], list[str]]:
             raise InvalidInput(f"line {line}: expected {len(header)} columns")
         try:
             items.append(
-                ReadingCreate.model_validate(
+                ReadingCreate.model_validate_strings(
                     {c: row[c].strip() for c in CSV_COLUMNS if c in row and row[c].strip() != ""}
                 )
             )

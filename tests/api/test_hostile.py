@@ -98,10 +98,20 @@ def test_json_nested_too_deep_and_routing_errors_have_the_error_shape(api: TestC
     r = api.post("/api/fields", content=deep, headers={"Content-Type": "application/json"})
     assert r.status_code == 400 and r.json()["type"] == "bad_request"
     r = api.get("/api/no-such-thing")
-    assert r.status_code == 404 and r.json() == {"type": "not_found", "detail": "Not Found"}
+    assert r.status_code == 404
+    assert r.json() == {"type": "not_found", "detail": "no API endpoint /api/no-such-thing"}
+    # Every method the path takes (FastAPI has one route per method), not the first's.
     r = api.put("/api/fields")
     assert r.status_code == 405 and r.json()["type"] == "method_not_allowed"
-    assert "GET" in r.headers["allow"]
+    assert r.headers["allow"] == "GET, POST"
+    r = api.delete("/api/fields/1/readings")
+    assert r.status_code == 405 and r.headers["allow"] == "GET, POST"
+    # "upload" is no field id: a PATCH there is refused as a method, not as a bad id.
+    r = api.patch("/api/fields/upload", json={"name": "x"})
+    assert r.status_code == 405 and r.headers["allow"] == "POST"
+    # A non-GET on the dashboard's files.
+    r = api.post("/index.html")
+    assert r.status_code == 405 and r.headers["allow"] == "GET, HEAD"
 
 
 def chunks(total: int, size: int = 64 * 1024) -> Iterator[bytes]:

@@ -1,10 +1,14 @@
+import json
+from pathlib import Path
+
 import numpy as np
 from fastapi.testclient import TestClient
 
 from planner import GeoReference
+from tests.test_cli import fieldant
 from tests.waiting import wait_job
 
-from .conftest import make_field, small_plan
+from .conftest import FARM, make_field, small_plan
 
 
 def submit(client: TestClient, field_id: int, **extra: object) -> dict:
@@ -139,3 +143,29 @@ def test_simulate_errors(client: TestClient) -> None:
     r = client.post(f"/api/plans/{plan['id']}/rounds/21/simulate")
     assert r.status_code == 404 and "rounds 1..20, not 21" in r.json()["detail"]
     assert client.get(f"/api/fields/{f['id']}/cruises").json()["items"] == []
+
+
+def test_the_cli_and_the_service_plan_the_same_field_alike(
+    client: TestClient, tmp_path: Path
+) -> None:
+    """Same map, request and seed: the same routes and water in both, round 2 included
+    (the CLI gives later rounds simulated readings only with --simulate-readings)."""
+    f = make_field(client)
+    request = {"start": [0, 2], "target": [6, 11], "rounds": 2, "seed": 3}
+    colony = {"ants": 20, "iterations": 15}
+    plan = client.post(f"/api/fields/{f['id']}/plans", json={**request, "colony": colony})
+    wait_job(client, plan.json()["job"]["id"])
+    served = client.get(f"/api/plans/{plan.json()['id']}").json()["results"]
+    (tmp_path / "farm.txt").write_text("\n".join(FARM))
+    args = ["plan", str(tmp_path / "farm.txt"), "--start", "0,2", "--target", "6,11"]
+    args += ["--rounds", "2", "--seed", "3", "--ants", "20", "--iterations", "15", "--json"]
+    cli = json.loads(fieldant(*args).stdout)["rounds"]
+    keys = ("path", "length", "litres", "water_saved", "refills", "coverage")
+    assert [{k: r[k] for k in keys} for r in served] == [{k: r[k] for k in keys} for r in cli]
+    # With a simulated sensor, round 2 knows what round 1 read: on the demo farm it
+    # waters less than the cautious round 2 of a plan made before anything is driven.
+    farm = ["plan", "farm", "--rounds", "2", "--ants", "20", "--iterations", "10", "--json"]
+    known = json.loads(fieldant(*farm).stdout)["rounds"]
+    simulated = json.loads(fieldant(*farm, "--simulate-readings").stdout)["rounds"]
+    assert simulated[0] == {**known[0], "seconds": simulated[0]["seconds"]}
+    assert simulated[1]["litres"] < 0.95 * known[1]["litres"]

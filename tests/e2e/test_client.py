@@ -15,9 +15,9 @@ import importlib
 import io
 import json
 import subprocess
-from datetime import UTC, datetime
 import sys
 from collections.abc import Iterator
+from datetime import UTC, datetime
 from pathlib import Path
 from types import ModuleType
 from typing import Any
@@ -112,11 +112,14 @@ def parsed(response: Any, status: int, model: str) -> Any:
     return response.parsed
 
 
-def test_a_generated_client_walks_the_whole_api(server: Server, gen: ModuleType) -> None:
+def test_a_generated_client_walks_the_whole_api(
+    server: Server, gen: ModuleType, request: pytest.FixtureRequest
+) -> None:
     token = (server.data_dir / "api-token").read_text().strip()
     client = gen.AuthenticatedClient(
         base_url=server.url, token=token, raise_on_unexpected_status=True, timeout=60
     )
+    request.addfinalizer(lambda: client.get_httpx_client().close())
     models = module(gen, "models")
     types = module(gen, "types")
 
@@ -258,6 +261,7 @@ def test_a_generated_client_walks_the_whole_api(server: Server, gen: ModuleType)
     stranger = gen.AuthenticatedClient(
         base_url=server.url, token="wrong", raise_on_unexpected_status=True
     )
+    request.addfinalizer(lambda: stranger.get_httpx_client().close())
     refused = module(gen, "api.fields.rename_field").sync_detailed(
         client=stranger, field_id=field.id, body=models.FieldUpdate(name="mine now")
     )
