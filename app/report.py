@@ -131,7 +131,9 @@ def plan_to_dict(field: FieldGrid, result: PlanResult) -> dict[str, Any]:
         "field": {"rows": rows, "cols": cols},
         "algorithm": result.algorithm,
         "seed": result.seed,
-        "rounds": [round_to_dict(r) for r in result.rounds],
+        # As in the API's plan: ``rounds`` counts them, ``results`` holds one per round.
+        "rounds": len(result.rounds),
+        "results": [round_to_dict(r) for r in result.rounds],
     }
 
 

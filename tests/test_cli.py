@@ -22,7 +22,8 @@ def test_plan_json_has_the_documented_shape() -> None:
     doc = json.loads(done.stdout)
     assert doc["field"] == {"rows": 40, "cols": 40}
     assert doc["algorithm"] == "bayes" and doc["seed"] == 0
-    r1, r2 = doc["rounds"]
+    assert doc["rounds"] == 2
+    r1, r2 = doc["results"]
     assert r1["round"] == 1 and r2["round"] == 2
     assert r1["path"][0] == [0, 2] and r1["path"][-1] == [39, 38]
     assert r1["ratio"] == pytest.approx(r1["length"] / r1["optimal_length"], rel=1e-5)

@@ -146,7 +146,7 @@ class PlanRead(Read):
     algorithm: Literal["bayes", "classic"]
     start: Cell
     target: Cell
-    rounds: int
+    rounds: int = Field(description="cruises planned: `results` holds one per round")
     seed: int
     params: PlanSettings
     status: PlanStatus

@@ -159,13 +159,13 @@ def test_the_cli_and_the_service_plan_the_same_field_alike(
     (tmp_path / "farm.txt").write_text("\n".join(FARM))
     args = ["plan", str(tmp_path / "farm.txt"), "--start", "0,2", "--target", "6,11"]
     args += ["--rounds", "2", "--seed", "3", "--ants", "20", "--iterations", "15", "--json"]
-    cli = json.loads(fieldant(*args).stdout)["rounds"]
+    cli = json.loads(fieldant(*args).stdout)["results"]
     keys = ("path", "length", "litres", "water_saved", "refills", "coverage")
     assert [{k: r[k] for k in keys} for r in served] == [{k: r[k] for k in keys} for r in cli]
     # With a simulated sensor, round 2 knows what round 1 read: on the demo farm it
     # waters less than the cautious round 2 of a plan made before anything is driven.
     farm = ["plan", "farm", "--rounds", "2", "--ants", "20", "--iterations", "10", "--json"]
-    known = json.loads(fieldant(*farm).stdout)["rounds"]
-    simulated = json.loads(fieldant(*farm, "--simulate-readings").stdout)["rounds"]
+    known = json.loads(fieldant(*farm).stdout)["results"]
+    simulated = json.loads(fieldant(*farm, "--simulate-readings").stdout)["results"]
     assert simulated[0] == {**known[0], "seconds": simulated[0]["seconds"]}
     assert simulated[1]["litres"] < 0.95 * known[1]["litres"]

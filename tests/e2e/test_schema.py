@@ -9,6 +9,7 @@ which answers are expected beyond the schema's and why.
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -20,8 +21,9 @@ from tests.waiting import wait_job
 
 pytestmark = pytest.mark.slow
 
-#: cases per operation and phase: ~2,000 requests in all, about half a minute
-EXAMPLES = 20
+#: cases per operation and phase: ~2,000 requests in all, about half a minute in CI;
+#: FIELDANT_SCHEMATHESIS_EXAMPLES=60 for the ~6,000 of docs/api.md
+EXAMPLES = int(os.environ.get("FIELDANT_SCHEMATHESIS_EXAMPLES", "20"))
 
 FIELD = ["~.cccccccccc", "~.cccccccccc", "~.cc####cccc", "~.cccccccccc", "~.====c====="]
 
@@ -68,5 +70,6 @@ def test_every_response_matches_the_schema(tmp_path: Path) -> None:
             text=True,
             timeout=600,
         )
+        print(done.stdout[-1500:])  # the summary, shown with -s
         assert done.returncode == 0, done.stdout[-6000:] + done.stderr[-2000:]
         assert "Internal Server Error" not in server.log.read_text()
