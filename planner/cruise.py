@@ -176,13 +176,39 @@ class PlanResult:
     state: FieldState
 
 
-def _after_cruise(
+def after_cruise(
     field: FieldGrid,
     state: FieldState,
     sprayed: NDArray[np.bool_],
-    readings: FloatGrid | None,
-    params: PlanParams,
+    readings: FloatGrid | None = None,
+    params: PlanParams | None = None,
 ) -> FieldState:
+    """The state tables once a cruise has sprayed ``sprayed`` and read ``readings``.
+
+    The one home of the maximum-risk rule's update (docs/PLANNER.md section 2): every
+    sprayed cell counts one visit more, a reading replaces the cell's last, and while
+    unexplored crop remains the decision-table loss of unexplored ground decays by
+    ``risk_decay`` down to ``risk_floor``.
+
+    Parameters
+    ----------
+    field : FieldGrid
+        The field the cruise drove.
+    state : FieldState
+        The tables before the cruise.
+    sprayed : ndarray of bool, shape ``field.shape``
+        Cells the cruise watered.
+    readings : ndarray of float, optional
+        Drought read per cell on the way (NaN where none).
+    params : PlanParams, optional
+        Supplies ``risk_decay`` and ``risk_floor`` (defaults if omitted).
+
+    Returns
+    -------
+    FieldState
+        The tables after the cruise; ``state`` is unchanged.
+    """
+    params = params or PlanParams()
     visits = state.visits + sprayed
     measured = state.measured
     if readings is not None:
@@ -297,7 +323,7 @@ def plan(
             ]
         water = irrigation_plan(field, colony.path, d, p.irrigation, spray_radius=p.spray_radius)
         crop_d = float(d[crop].sum())
-        new_state = _after_cruise(field, state, sprayed, readings, p)
+        new_state = after_cruise(field, state, sprayed, readings, p)
         route, route_error = None, None
         if vehicle is not None:
             water, route, route_error = _drivable(field, colony.path, d, p, vehicle, route_params)

@@ -133,19 +133,14 @@ async def export_round(
     format: Annotated[Literal["plan", "waypoints", "geojson", "kml"], Query()] = "plan",
 ) -> Response:
     """The round as a QGroundControl .plan, a .waypoints file, GeoJSON or KML."""
-    plan, built = await driving.build(
+    body, media, filename = await driving.export(
         factory=_factory(request),
         settings=settings,
-        link=None,
         plan_id=plan_id,
         number=number,
+        format=format,
         cpu=request.app.state.cpu,
     )
-    with _factory(request)() as s:
-        name = f"{fields.get(session=s, field_id=plan.field_id).name} plan {plan_id} round {number}"
-    body = exports.render(format, built, name)
-    media, ext = exports.FORMATS[format]
-    filename = f"fieldant-plan{plan_id}-round{number}.{ext}"
     return Response(
         body,
         media_type=media,

@@ -19,10 +19,8 @@ from app.schemas.reading import (
     ReadingsStored,
     Source,
 )
-from app.services import fields, readings, render
-from app.services.history import field_state
+from app.services import fields, history, readings, render
 from app.services.readings import ReadingFilter
-from planner import PlanParams, drought_grid
 
 router = APIRouter(prefix="/fields/{field_id}", tags=["readings"])
 
@@ -114,19 +112,11 @@ def latest_readings(
     return page_body(request, items, total, win)
 
 
-def _drought(session: SessionDep, field_id: int) -> tuple[np.ndarray, np.ndarray, int]:
-    field = fields.get(session=session, field_id=field_id)
-    grid = fields.grid_of(field)
-    params = PlanParams()
-    state = field_state(session=session, field=field, grid=grid, params=params)
-    d = drought_grid(grid, state, params.idw_radius)
-    return d, grid.traversable, int(np.isfinite(state.measured).sum())
-
-
 @router.get("/drought")
 def drought(session: SessionDep, field_id: int) -> DroughtGrid:
     """The current drought index of every cell (docs/PLANNER.md section 2)."""
-    d, _, measured = _drought(session, field_id)
+    field = fields.get(session=session, field_id=field_id)
+    d, _, measured = history.drought_map(session=session, field=field)
     return DroughtGrid(
         rows=d.shape[0],
         cols=d.shape[1],
@@ -138,5 +128,6 @@ def drought(session: SessionDep, field_id: int) -> DroughtGrid:
 
 @router.get("/drought.png", response_class=Response, responses=PNG)
 def drought_png(session: SessionDep, field_id: int) -> Response:
-    d, traversable, _ = _drought(session, field_id)
-    return Response(render.drought_png(d, traversable), media_type="image/png")
+    field = fields.get(session=session, field_id=field_id)
+    d, grid, _ = history.drought_map(session=session, field=field)
+    return Response(render.drought_png(d, grid.traversable), media_type="image/png")

@@ -17,10 +17,11 @@ from app.db import session_scope
 from app.errors import RoverUnavailable
 from app.models import Mission
 from app.models.mission import RUNNING, UPLOADED
+from app.rover import exports
 from app.rover.builder import BuiltMission
 from app.rover.link import RoverLink
 from app.rover.state import ActiveMission
-from app.services import missions, plans
+from app.services import fields, missions, plans
 from app.work import CpuPool
 
 Factory = sessionmaker[Session]
@@ -84,6 +85,31 @@ async def _build(
             )
 
     return await run_in_threadpool(make)
+
+
+async def export(
+    *,
+    factory: Factory,
+    settings: Settings,
+    plan_id: int,
+    number: int,
+    format: str,
+    cpu: CpuPool | None = None,
+) -> tuple[str, str, str]:
+    """The round as a mission file of ``format`` (`app.rover.exports.FORMATS`): its text,
+    media type and file name. Built for a rover at rest, as a ground station would load
+    it."""
+    plan, built = await build(
+        factory=factory, settings=settings, link=None, plan_id=plan_id, number=number, cpu=cpu
+    )
+
+    def field_name() -> str:
+        with factory() as s:
+            return fields.get(session=s, field_id=plan.field_id).name
+
+    name = f"{await run_in_threadpool(field_name)} plan {plan_id} round {number}"
+    media, ext = exports.FORMATS[format]
+    return exports.render(format, built, name), media, f"fieldant-plan{plan_id}-round{number}.{ext}"
 
 
 async def upload(

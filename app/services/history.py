@@ -2,28 +2,42 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
+from numpy.typing import NDArray
 from sqlalchemy import select
 from sqlalchemy.orm import Session
 
 from app.models import Cruise, Field
+from app.services.fields import grid_of
 from app.services.readings import latest_grid
-from planner import FieldGrid, FieldState, PlanParams
+from planner import FieldGrid, FieldState, PlanParams, after_cruise, drought_grid
 
 
 def field_state(
     *, session: Session, field: Field, grid: FieldGrid, params: PlanParams
 ) -> FieldState:
-    """Visits from every recorded cruise, in order, with the maximum-risk loss replayed."""
-    visits = np.zeros(grid.shape, dtype=np.int64)
-    loss = 1.0
+    """Every recorded cruise replayed in order through `planner.after_cruise` (visits and
+    the maximum-risk loss), with each cell's latest reading."""
+    state = FieldState.empty(grid.shape)
     cruises = session.scalars(
         select(Cruise).where(Cruise.field_id == field.id).order_by(Cruise.ended_at, Cruise.id)
     )
     for cruise in cruises:
         cells = np.asarray(cruise.irrigated, dtype=np.int64).reshape(-1, 2)
         inside = (cells[:, 0] < grid.shape[0]) & (cells[:, 1] < grid.shape[1])
-        visits[cells[inside, 0], cells[inside, 1]] += 1
-        if (grid.crop & (visits == 0)).any():
-            loss = max(loss * params.risk_decay, params.risk_floor)
-    return FieldState(visits, latest_grid(session=session, field=field), loss)
+        sprayed = np.zeros(grid.shape, dtype=bool)
+        sprayed[cells[inside, 0], cells[inside, 1]] = True
+        state = after_cruise(grid, state, sprayed, params=params)
+    return replace(state, measured=latest_grid(session=session, field=field))
+
+
+def drought_map(*, session: Session, field: Field) -> tuple[NDArray[np.float64], FieldGrid, int]:
+    """The field's drought index now (docs/PLANNER.md section 2), its grid, and how many
+    cells have a reading of their own."""
+    grid = grid_of(field)
+    params = PlanParams()
+    state = field_state(session=session, field=field, grid=grid, params=params)
+    drought = drought_grid(grid, state, params.idw_radius)
+    return drought, grid, int(np.isfinite(state.measured).sum())

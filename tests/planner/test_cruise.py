@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from planner import FieldState, drought_grid, drought_truth, irrigated_mask, plan
-from planner.cruise import PlanParams, _after_cruise
+from planner.cruise import PlanParams, after_cruise
 from planner.maps import generate
 
 from .helpers import grid, small_params
@@ -56,7 +56,7 @@ def test_idw_weights_are_inverse_square() -> None:
     assert d[0, 1] == pytest.approx(0.2)
 
 
-def test_after_cruise_updates_visits_readings_and_loss() -> None:
+def testafter_cruise_updates_visits_readings_and_loss() -> None:
     f = grid("cccc\ncccc\n....\ncccc")
     p = PlanParams(risk_decay=0.5, risk_floor=0.3)
     path = np.array([[2, 0], [2, 1], [2, 2], [2, 3]])
@@ -64,15 +64,15 @@ def test_after_cruise_updates_visits_readings_and_loss() -> None:
     assert sprayed.sum(axis=1).tolist() == [0, 4, 4, 4]
     readings = np.full(f.shape, np.nan)
     readings[2, :] = 0.7
-    s1 = _after_cruise(f, FieldState.empty(f.shape), sprayed, readings, p)
+    s1 = after_cruise(f, FieldState.empty(f.shape), sprayed, readings, p)
     assert s1.visits.sum(axis=1).tolist() == [0, 4, 4, 4]
     assert np.isfinite(s1.measured).sum() == 4 and s1.measured[2, 1] == 0.7
     assert s1.loss_unexplored == 0.5  # row 0 of crop is still unexplored
-    s2 = _after_cruise(f, s1, sprayed, None, p)
+    s2 = after_cruise(f, s1, sprayed, None, p)
     assert s2.loss_unexplored == 0.3  # floored
     assert s2.visits[1, 0] == 2 and s2.explored_w(f)[1, 0] == -1
     everything = np.ones(f.shape, dtype=bool)
-    s3 = _after_cruise(f, FieldState.empty(f.shape), everything, None, p)
+    s3 = after_cruise(f, FieldState.empty(f.shape), everything, None, p)
     assert s3.loss_unexplored == 1.0  # nothing unexplored: the table is left alone
 
 
