@@ -3,17 +3,15 @@
 Three tables: round 1 against the Dijkstra optimum (Bayesian and classic colonies, several
 seeds), multi-round farm cruises (coverage and water, Bayesian against classic), and the
 speed of the compiled colony against the plain per-ant Python oracle kept in
-``tests/planner/reference_colony.py``, measured in the same run.
+`planner.reference`, measured in the same run.
 """
 
 from __future__ import annotations
 
-import importlib.util
 import statistics
 import sys
 import time
 from pathlib import Path
-from types import ModuleType
 
 import numpy as np
 
@@ -27,19 +25,9 @@ from planner import (
     run_colony,
 )
 from planner.maps import BENCHMARK_MAPS, FARM_MAPS, generate
+from planner.reference import run_colony_reference
 
 FARM_ROUNDS = 5
-
-
-def _reference() -> ModuleType | None:
-    path = Path(__file__).resolve().parents[1] / "tests" / "planner" / "reference_colony.py"
-    if not path.is_file():
-        return None
-    spec = importlib.util.spec_from_file_location("reference_colony", path)
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
 
 
 def _say(text: str) -> None:
@@ -152,10 +140,6 @@ def speed_table() -> tuple[list[str], bool]:
             f"(max {max(times):.2f}) | <= {limit:g} |"
         )
         _say(lines[-1])
-    ref = _reference()
-    if ref is None:
-        lines.append("| reference oracle | - | not found (tests/ is not beside this install) | |")
-        return lines, ok
     f = generate("dense-obstacles", 30, seed=0)
     ones = np.ones(f.shape)
     eta = move_weights(
@@ -172,7 +156,7 @@ def speed_table() -> tuple[list[str], bool]:
     info = np.zeros(f.shape)
     params = ColonyParams(ants=100, iterations=100)
     began = time.perf_counter()
-    ref.run_colony_reference(
+    run_colony_reference(
         f, *f.ends(), eta.tolist(), info, ants=100, iterations=100, rng=np.random.default_rng(0)
     )
     slow = time.perf_counter() - began

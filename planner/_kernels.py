@@ -2,7 +2,7 @@
 
 Everything per map is precomputed in numpy (`planner.factors`); these loops only look up
 ``eta`` and ``tau`` and draw from the plan's `numpy.random.Generator`, which numba shares
-with Python, so a seed reproduces a plan exactly. ``tests/planner/reference_colony.py`` is
+with Python, so a seed reproduces a plan exactly. `planner.reference` is
 a plain-Python twin of these loops, draw for draw.
 """
 

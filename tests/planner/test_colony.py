@@ -19,9 +19,9 @@ from planner import (
     shortest_path,
 )
 from planner.maps import generate
+from planner.reference import run_colony_reference
 
 from .helpers import assert_valid_path, grid, random_field, small_params
-from .reference_colony import run_colony_reference
 
 
 def first_choices(field, eta, tau, start, q0, ants, seed):  # type: ignore[no-untyped-def]

@@ -23,7 +23,8 @@ def test_every_word_ends_on_the_goal_pose(n0, e0, h0, n1, e1, h1, radius) -> Non
         n, e, h = curve.at(curve.length)
         assert math.hypot(n - n1, e - e1) < 1e-6
         assert abs((h - h1 + math.pi) % (2 * math.pi) - math.pi) < 1e-6
-        assert curve.length >= math.hypot(n1 - n0, e1 - e0) - 1e-9
+        # As tight as the end pose above: a curve may end 1e-9 short of a goal 3e-9 away.
+        assert curve.length >= math.hypot(n1 - n0, e1 - e0) - 1e-6
 
 
 def test_a_u_turn_is_half_a_circle_and_a_straight() -> None:

@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 from planner import lookahead_side, map_factors, move_weights
+from planner.reference import eta_table
 
 from .helpers import grid
-from .reference_colony import eta_table
 
 N, NE, E, SE, S, SW, W, NW = range(8)
 

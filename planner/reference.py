@@ -235,11 +235,14 @@ def run_colony_reference(
                 row[d] *= 1.0 - rho
         if any(p is not None for p in paths):
             ib = min(range(ants), key=lambda k: costs[k])
-            cells = np.array([divmod(x, cols) for x in paths[ib]])
+            chosen = paths[ib]
+            assert chosen is not None  # an arrived ant has the least (finite) cost
+            cells = np.array([divmod(x, cols) for x in chosen])
             better = corridor_shortest_path(field, cells)
-            paths[ib] = [int(a) * cols + int(b) for a, b in better]
-            lengths[ib] = _length(paths[ib], cols)
-            gains[ib] = _gain(paths[ib], rows, cols, spray_radius, info_list)
+            straightened = [int(a) * cols + int(b) for a, b in better]
+            paths[ib] = straightened
+            lengths[ib] = _length(straightened, cols)
+            gains[ib] = _gain(straightened, rows, cols, spray_radius, info_list)
             costs[ib] = lengths[ib] * (1.0 - share * gains[ib])
             for k, p in enumerate(paths):
                 if p is not None:
