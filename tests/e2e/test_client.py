@@ -25,21 +25,12 @@ from typing import Any
 import httpx
 import pytest
 
+from tests.api.conftest import FARM
 from tests.e2e.conftest import Server, running_server
 
 pytestmark = pytest.mark.slow
 
-FIELD_TEXT = "\n".join(
-    [
-        "~.cccccccccc",
-        "~.cccccccccc",
-        "~.cc####cccc",
-        "~.cccccccccc",
-        "~.====c=====",
-        "~.cccccccccc",
-        "~.cccccccccc",
-    ]
-)
+FIELD_TEXT = "\n".join(FARM)
 LAT, LON = 20.0586, 110.3238
 
 
