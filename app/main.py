@@ -71,6 +71,7 @@ def _rover_link(settings: Settings, factory: sessionmaker[Session]) -> RoverLink
         connect_timeout_s=settings.rover_timeout_s,
         lost_timeout_s=settings.rover_lost_timeout_s,
         off_route_m=settings.rover_off_route_m,
+        keep_out_m=settings.rover_keep_out_m,
         pump=PumpWiring(
             servo=settings.pump_servo,
             pwm_off=settings.pump_pwm_off,

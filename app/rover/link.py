@@ -99,7 +99,7 @@ class RoverLink:
         lost_timeout_s: float = 30.0,
         confirm_timeout_s: float = 8.0,
         off_route_m: float = 3.0,
-        keep_out_m: float = 0.5,
+        keep_out_m: float = 0.25,
         pump: PumpWiring | None = None,
         resume: ActiveMission | None = None,
     ) -> None:

@@ -359,7 +359,8 @@ def test_a_rover_that_runs_off_its_route_is_put_back_on_it(stack: dict[str, Any]
 
 def test_a_rover_running_into_keep_out_ground_is_held_at_once(tmp_path: Path) -> None:
     """With the off-route limit out of the way, the field's own ground stops a runaway:
-    the rover is held once it is half a metre into water, obstacles or off the field."""
+    the rover is held once it is FIELDANT_ROVER_KEEP_OUT_M into water, obstacles or off
+    the field."""
     port = free_udp_port()
     (tmp_path / "farm.txt").write_text("\n".join(FARM) + "\n")
     server = Server(
@@ -367,6 +368,7 @@ def test_a_rover_running_into_keep_out_ground_is_held_at_once(tmp_path: Path) ->
         free_port(),
         FIELDANT_ROVER_URL=f"udpin://127.0.0.1:{port}",
         FIELDANT_ROVER_OFF_ROUTE_M="100",
+        FIELDANT_ROVER_KEEP_OUT_M="0.5",
         **ENV,
     )
     server.start()

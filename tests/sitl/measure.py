@@ -182,7 +182,8 @@ def _drive(
         "litres": round(cruise["litres"], 1),
         "forecast_l": round(mission["litres"], 1),
         "watered": f"{int((watered & planned).sum())}/{int(planned.sum())}",
-        "deepest_m": round(max(-clearance_at(grid, r - 0.5, c - 0.5).min(), 0.0), 2),
+        # The cruise's own figure: from every sample (the stored track is thinned).
+        "deepest_m": cruise["extra"]["incursion_m"],
         "end_m": round(float(np.hypot(r[-1] - 0.5 - target[0], c[-1] - 0.5 - target[1])), 2),
         "link_lost_polls": len(lost),
         "lost_in_log": log.count("vehicle lost"),
