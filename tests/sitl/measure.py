@@ -27,7 +27,6 @@ import httpx
 import numpy as np
 
 from planner import GeoReference, irrigated_mask, load_map, parse_text
-from planner.clearance import clearance_at
 from tests.e2e.conftest import ROOT, Server
 from tests.sitl import test_px4_rover as sitl_test
 from tests.sitl.px4 import stack
