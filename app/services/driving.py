@@ -1,15 +1,16 @@
 """Driving a mission: the steps between the database and the rover link, in order.
 
 Every check that needs no rover comes first (a missing plan is a 404, not a 503); the
-link's work runs in the link's own thread (`RoverLink.call`), database work in the
-server's thread pool, so neither waits on the other's loop.
+link's work runs in the link's own thread (`RoverLink.call`), database work in a worker
+thread (anyio's, as Starlette's own thread pool is), so neither waits on the other's
+loop; nothing here imports the web framework.
 """
 
 from __future__ import annotations
 
 from typing import Any
 
-from fastapi.concurrency import run_in_threadpool
+from anyio.to_thread import run_sync as in_thread
 from sqlalchemy.orm import Session, sessionmaker
 
 from app.config import Settings
@@ -38,7 +39,7 @@ async def _round_exists(factory: Factory, plan_id: int, number: int) -> None:
         with factory() as s:
             plans.round_result(plan=plans.get(session=s, plan_id=plan_id), number=number)
 
-    await run_in_threadpool(check)
+    await in_thread(check)
 
 
 async def build(
@@ -84,7 +85,7 @@ async def _build(
                 run=cpu.run if cpu is not None else None,
             )
 
-    return await run_in_threadpool(make)
+    return await in_thread(make)
 
 
 async def export(
@@ -107,7 +108,7 @@ async def export(
         with factory() as s:
             return fields.get(session=s, field_id=plan.field_id).name
 
-    name = f"{await run_in_threadpool(field_name)} plan {plan_id} round {number}"
+    name = f"{await in_thread(field_name)} plan {plan_id} round {number}"
     media, ext = exports.FORMATS[format]
     return exports.render(format, built, name), media, f"fieldant-plan{plan_id}-round{number}.{ext}"
 
@@ -141,7 +142,7 @@ async def upload(
             )
             return mission, missions.active_of(session=s, mission=mission)
 
-    mission, active = await run_in_threadpool(record)
+    mission, active = await in_thread(record)
     link.load(active)
     return mission, built
 
@@ -154,7 +155,7 @@ async def _mission(factory: Factory, mission_id: int, *states: str) -> Mission:
                 missions.require_state(mission, *states)
             return mission
 
-    return await run_in_threadpool(read)
+    return await in_thread(read)
 
 
 async def start(*, factory: Factory, link: RoverLink | None, mission_id: int) -> Mission:
@@ -167,7 +168,7 @@ async def start(*, factory: Factory, link: RoverLink | None, mission_id: int) ->
         with session_scope(factory) as s:
             return missions.mark_running(session=s, mission_id=mission_id)
 
-    return await run_in_threadpool(mark)
+    return await in_thread(mark)
 
 
 async def stop(
@@ -196,4 +197,4 @@ async def stop(
             mission.stop_method = how
             return mission
 
-    return await run_in_threadpool(close)
+    return await in_thread(close)
