@@ -14,6 +14,7 @@ import math
 from dataclasses import dataclass, replace
 
 import numpy as np
+from numpy.typing import NDArray
 
 from app.rover.protocol import (
     DO_CHANGE_SPEED,
@@ -24,7 +25,7 @@ from app.rover.protocol import (
 )
 from planner import FieldGrid, GeoReference
 from planner.clearance import clearance_at
-from planner.dubins import shortest
+from planner.dubins import Curve, words
 
 _M_PER_DEG = 111_320.0
 
@@ -38,9 +39,13 @@ class KeepOut:
 
     def depth(self, lat: float, lon: float) -> float:
         """Metres inside non-drivable ground at ``lat, lon`` (0 on drivable ground)."""
-        r, c = self.georef.latlon_to_grid([lat], [lon])
+        return self.deepest(np.array([lat]), np.array([lon]))
+
+    def deepest(self, lat: NDArray[np.float64], lon: NDArray[np.float64]) -> float:
+        """The deepest of the points ``lat, lon`` inside non-drivable ground (metres)."""
+        r, c = self.georef.latlon_to_grid(lat, lon)
         clear = clearance_at(self.field, np.asarray(r) - 0.5, np.asarray(c) - 0.5)
-        return float(max(-clear[0], 0.0))
+        return float(max(-clear.min(initial=np.inf), 0.0))
 
 
 def distance_to_route(lat: float, lon: float, items: list[MissionItemSpec]) -> float:
@@ -75,13 +80,16 @@ def rest_of_part(
     lon: float,
     heading_deg: float | None = None,
     turn_radius: float = 1.5,
+    keep_out: KeepOut | None = None,
 ) -> list[MissionItemSpec]:
     """The part from item ``seq`` (where the vehicle was heading) on, starting at a
     waypoint where the rover stands, with the speed and pump settings then in force.
 
     With the rover's heading, a turn comes first: the tangent polygon of the Dubins curve
     from the rover's pose onto the leg of the waypoint it missed, pump off (the rover
-    has usually overshot it: sent straight back at it, PX4 overshoots again)."""
+    has usually overshot it: sent straight back at it, PX4 overshoots again). Of the six
+    Dubins words, the shortest whose polygon and arcs keep out of ``keep_out`` (or, when
+    all of them cross it, the one that goes least deep)."""
     seq = max(seq, 0)
     target = next((k for k in range(seq, len(items)) if items[k].command == NAV_WAYPOINT), None)
     start = target if target is not None else seq
@@ -95,7 +103,7 @@ def rest_of_part(
     )
     turn: list[MissionItemSpec] = []
     if heading_deg is not None and target is not None and math.isfinite(heading_deg):
-        turn = _turn_onto(items, target, here, lat, lon, heading_deg, turn_radius)
+        turn = _turn_onto(items, target, here, lat, lon, heading_deg, turn_radius, keep_out)
     head = [it for it in (speed, here) if it is not None]
     if turn and off is not None:
         head += [off, *turn]
@@ -112,6 +120,7 @@ def _turn_onto(
     lon: float,
     heading_deg: float,
     radius: float,
+    keep_out: KeepOut | None,
 ) -> list[MissionItemSpec]:
     east_per_deg = _M_PER_DEG * math.cos(math.radians(lat))
 
@@ -126,7 +135,16 @@ def _turn_onto(
     if math.hypot(goal[0] - origin[0], goal[1] - origin[1]) < 1e-3:
         return []
     leg = math.atan2(goal[1] - origin[1], goal[0] - origin[0])
-    curve = shortest((0.0, 0.0, math.radians(heading_deg)), (*goal, leg), radius)
+    curves = words((0.0, 0.0, math.radians(heading_deg)), (*goal, leg), radius)
+
+    def depth(curve: Curve) -> float:
+        if keep_out is None:
+            return 0.0
+        # PX4 drives between the polygon and the arcs (it cuts corners): check both.
+        ne = np.vstack([curve.sample(0.25), _densified(curve.polygon(), 0.25)])
+        return keep_out.deepest(lat + ne[:, 0] / _M_PER_DEG, lon + ne[:, 1] / east_per_deg)
+
+    curve = next((c for c in curves if depth(c) == 0.0), None) or min(curves, key=depth)
     corners = curve.polygon()[1:-1]
     return [
         replace(
@@ -136,3 +154,12 @@ def _turn_onto(
         )
         for n, e in corners
     ]
+
+
+def _densified(corners: NDArray[np.float64], spacing: float) -> NDArray[np.float64]:
+    """Points about every ``spacing`` metres along the polyline through ``corners``."""
+    out = [corners[:1]]
+    for a, b in zip(corners[:-1], corners[1:], strict=True):
+        steps = max(int(math.ceil(float(np.hypot(*(b - a))) / spacing)), 1)
+        out.append(a + (b - a) * (np.arange(1, steps + 1) / steps)[:, None])
+    return np.vstack(out)

@@ -349,7 +349,10 @@ class RoverLink:
             )
             await self._hold_vehicle()
             lat, lon = self._get("lat"), self._get("lon")
-            part = rest_of_part(self._on_vehicle, seq, lat, lon, self._get("heading"))
+            keep_out = self.active.keep_out if self.active is not None else None
+            part = rest_of_part(
+                self._on_vehicle, seq, lat, lon, self._get("heading"), keep_out=keep_out
+            )
             await self._transfer(part)
             rec.total = len(part)
             await self.mission.start_mission()

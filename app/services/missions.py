@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from dataclasses import replace
+from dataclasses import dataclass, replace
 from datetime import UTC, datetime
 from typing import Any
 
@@ -24,7 +24,7 @@ from app.rover.state import ActiveMission, Sample
 from app.services import fields, plans
 from app.services.fields import georef_of, grid_of
 from app.services.paging import Window, page
-from planner import irrigated_mask
+from planner import FieldGrid, GeoReference, irrigated_mask
 from planner.clearance import clearance_at, clearance_map
 from planner.vehicle import Vehicle
 
@@ -231,26 +231,25 @@ def track_of(*, session: Session, mission_id: int) -> NDArray[np.float64]:
     ).reshape(-1, 5)
 
 
-def store_cruise(
-    *, session: Session, settings: Settings, mission_id: int, status: str, reason: str | None
-) -> Cruise | None:
-    """The cruise the rover really drove, from the mission's recorded track.
+@dataclass(frozen=True)
+class _Driven:
+    """What a recorded track did on its field: the cells it crossed, the water it gave
+    (litres per sample and per crop cell, cells sprayed) and how deep it went."""
 
-    Water comes from the pump flow the vehicle reported (full flow ``pump_l_per_s``); each
-    interval's litres go to the crop cells within the spray radius of where the rover was.
-    The sensor's readings become one reading per cell (their mean and count).
-    """
-    mission = session.get(Mission, mission_id)
-    if mission is None or mission.state in ENDED:
-        return None
-    plan = session.get(Plan, mission.plan_id)
-    field = fields.get(session=session, field_id=mission.field_id)
-    grid, georef = fields.grid_of(field), fields.georef_of(field)
+    positions: NDArray[np.float64]
+    path: list[list[int]]
+    delivered: NDArray[np.float64]
+    sprayed: NDArray[np.bool_]
+    per_cell: NDArray[np.float64]
+    incursion_m: float
+
+
+def _driven(
+    track: NDArray[np.float64], grid: FieldGrid, georef: GeoReference, radius: int, pump: float
+) -> _Driven:
+    """Water comes from the pump flow the vehicle reported (full flow ``pump`` L/s); each
+    interval's litres go to the crop cells within ``radius`` of where the rover was."""
     rows, cols = grid.shape
-    params = plan.params if plan else {}
-    radius = int(params.get("spray_radius", 1))
-    pump = float(params.get("pump_l_per_s", settings.pump_l_per_s))
-    track = track_of(session=session, mission_id=mission_id)
     positions = track[np.isnan(track[:, 4])]
     gr, gc = georef.latlon_to_grid(positions[:, 1], positions[:, 2])
     r, c = np.floor(gr).astype(np.int64), np.floor(gc).astype(np.int64)
@@ -272,6 +271,32 @@ def store_cruise(
             per_cell[near] += delivered[k] / near.sum()
     # How deep the rover went into obstacles, water or off the field (cell-centre units).
     depth = -clearance_at(grid, gr - 0.5, gc - 0.5) if len(positions) else np.zeros(1)
+    return _Driven(
+        positions, path, delivered, sprayed, per_cell, float(max(depth.max(initial=0.0), 0.0))
+    )
+
+
+def store_cruise(
+    *, session: Session, settings: Settings, mission_id: int, status: str, reason: str | None
+) -> Cruise | None:
+    """The cruise the rover really drove, from the mission's recorded track (see
+    `_driven`); the sensor's readings become one reading per cell (their mean and count).
+    """
+    mission = session.get(Mission, mission_id)
+    if mission is None or mission.state in ENDED:
+        return None
+    plan = session.get(Plan, mission.plan_id)
+    field = fields.get(session=session, field_id=mission.field_id)
+    grid, georef = fields.grid_of(field), fields.georef_of(field)
+    params = plan.params if plan else {}
+    track = track_of(session=session, mission_id=mission_id)
+    driven = _driven(
+        track,
+        grid,
+        georef,
+        radius=int(params.get("spray_radius", 1)),
+        pump=float(params.get("pump_l_per_s", settings.pump_l_per_s)),
+    )
     started = datetime.fromtimestamp(track[0, 0], UTC) if len(track) else utcnow()
     ended = datetime.fromtimestamp(track[-1, 0], UTC) if len(track) else utcnow()
     cruise = Cruise(
@@ -280,23 +305,23 @@ def store_cruise(
         round=mission.round,
         mode="driven",
         status=status,
-        path=path,
-        irrigated=np.argwhere(sprayed).tolist(),
-        litres=round(float(delivered.sum()), 3),
+        path=driven.path,
+        irrigated=np.argwhere(driven.sprayed).tolist(),
+        litres=round(float(driven.delivered.sum()), 3),
         readings_taken=0,
         started_at=mission.started_at or started,
         ended_at=ended,
         extra={
             "mission_id": mission.id,
-            "track_points": len(positions),
-            "metres": round(_metres(positions), 2),
+            "track_points": len(driven.positions),
+            "metres": round(_metres(driven.positions), 2),
             "seconds": round(float(track[-1, 0] - track[0, 0]), 1) if len(track) else 0.0,
-            "incursion_m": round(float(max(depth.max(initial=0.0), 0.0)), 3),
+            "incursion_m": round(driven.incursion_m, 3),
             "forecast": mission.forecast,
-            "track": _decimated(positions),
+            "track": _decimated(driven.positions),
             "litres_per_cell": [
-                [int(a), int(b), round(float(per_cell[a, b]), 4)]
-                for a, b in np.argwhere(per_cell > 0)
+                [int(a), int(b), round(float(driven.per_cell[a, b]), 4)]
+                for a, b in np.argwhere(driven.per_cell > 0)
             ],
             "reason": reason,
         },

@@ -4,9 +4,10 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import pytest
 
-from app.rover.guard import distance_to_route, rest_of_part
+from app.rover.guard import KeepOut, distance_to_route, rest_of_part
 from app.rover.protocol import (
     DO_CHANGE_SPEED,
     DO_SET_ACTUATOR,
@@ -15,6 +16,8 @@ from app.rover.protocol import (
     NAV_WAYPOINT,
     MissionItemSpec,
 )
+from planner import OBSTACLE, FieldGrid, GeoReference, parse_text
+from planner.dubins import words
 
 LAT, LON = 20.0, 110.0
 M_LAT = 1 / 111_320.0
@@ -96,3 +99,58 @@ def test_without_a_heading_the_rest_starts_straight_from_the_rover() -> None:
         NAV_WAYPOINT,
     ]
     assert rest[2].param1 == 0.4
+
+
+def test_the_turn_back_keeps_out_of_obstacles_when_another_turn_can() -> None:
+    """Where the shortest turn back onto the leg crosses an obstacle, another Dubins word
+    that stays clear is sent instead (and without a map, the shortest)."""
+    lat, lon, heading = LAT + 4 * M_LAT, LON + 12 * M_LON, 45.0
+    georef = GeoReference(LAT + 20 * M_LAT, LON - 10 * M_LON, 1.0)  # row 20 - north
+    clear = parse_text("\n".join(["." * 40] * 40))
+    start, goal = (0.0, 0.0, math.radians(heading)), (-4.0, -2.0, math.pi / 2)
+    shortest_first = words(start, goal, 1.5)
+
+    def turn_driven(rest: list[MissionItemSpec]) -> np.ndarray:
+        """The polyline from where the rover stands to the missed waypoint, every 0.1 m."""
+        pts = [
+            ((it.x / 1e7 - LAT) / M_LAT, (it.y / 1e7 - LON) / M_LON)
+            for it in rest
+            if it.command == NAV_WAYPOINT
+        ]
+        corners = np.array(pts[: len(pts) - 1])  # up to item 4; item 6 is the next leg
+        return np.vstack(
+            [
+                a + (b - a) * t
+                for a, b in zip(corners[:-1], corners[1:], strict=True)
+                for t in np.linspace(0, 1, 50)
+            ]
+        )
+
+    # An obstacle on the shortest turn, at a point some other turn does not pass.
+    for n, e in shortest_first[0].sample(0.5)[4:-4]:
+        row, col = int(math.floor(20 - (4 + n))), int(math.floor(e + 12 + 10))
+        terrain = clear.terrain.copy()
+        terrain[row - 1 : row + 2, col - 1 : col + 2] = OBSTACLE
+        field = FieldGrid(terrain, cell_size=1.0)
+        keep_out = KeepOut(field, georef)
+        alternatives = [
+            c
+            for c in shortest_first[1:]
+            if keep_out.deepest(
+                lat + np.vstack([c.sample(0.25), c.polygon()])[:, 0] * M_LAT,
+                lon + np.vstack([c.sample(0.25), c.polygon()])[:, 1] * M_LON,
+            )
+            == 0.0
+        ]
+        if alternatives:
+            break
+    else:
+        pytest.fail("no obstacle placement leaves another turn clear")
+
+    def depth(pts: np.ndarray) -> float:
+        return keep_out.deepest(LAT + pts[:, 0] * M_LAT, LON + pts[:, 1] * M_LON)
+
+    blind = turn_driven(rest_of_part(PART, 4, lat, lon, heading))
+    seeing = turn_driven(rest_of_part(PART, 4, lat, lon, heading, keep_out=keep_out))
+    assert depth(blind) > 0.0  # the shortest turn cuts into the obstacle
+    assert depth(seeing) == 0.0  # the one sent keeps out of it
