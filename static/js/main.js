@@ -4,6 +4,17 @@ import { convergenceChart, sensorChart } from "./charts.js";
 import { MapView, TERRAIN, terrainImage } from "./map.js";
 
 const $ = (id) => document.getElementById(id);
+/**
+ * A ticket for an answer: `const wanted = ask("plans")` before a request, and after it
+ * `if (!wanted()) return;`. A newer request of the same kind (another field selected,
+ * another plan chosen) makes older answers stale, so they never paint over newer ones.
+ */
+const asked = {};
+function ask(kind) {
+  const n = (asked[kind] = (asked[kind] ?? 0) + 1);
+  return () => asked[kind] === n;
+}
+
 const state = { field: null, plans: [], plan: null, round: 1, drought: null, readings: [], pickNext: "start", rover: {}, mission: null };
 
 const map = new MapView($("map"), {
@@ -42,8 +53,10 @@ async function loadFields(selectId) {
 
 async function selectField(id) {
   say($("map-error"));
+  const wanted = ask("field");
   try {
     const field = await api(`/fields/${id}`);
+    if (!wanted()) return;
     state.field = field;
     for (const li of $("field-list").children) li.setAttribute("aria-current", String(Number(li.dataset.id) === id));
     $("field-title").textContent = `${field.name}: ${field.rows}x${field.cols} cells of ${field.cell_size} m`;
@@ -131,7 +144,9 @@ $("zoom-out").addEventListener("click", () => map.zoom(0.8));
 $("zoom-fit").addEventListener("click", () => map.fit());
 
 async function loadDrought() {
+  const wanted = ask("drought");
   const d = await api(`/fields/${state.field.id}/drought`);
+  if (!wanted()) return;
   state.drought = d.drought;
   map.setLayer("drought", d.drought);
 }
@@ -158,10 +173,12 @@ function pickCell([r, c]) {
 async function loadReadings() {
   // Probe readings for the map and the chart (a cruise's rover readings, one per cell,
   // would crowd them out), and the newest reading of every sensor from the server.
+  const wanted = ask("readings");
   const [readings, latestPage] = await Promise.all([
     api(`/fields/${state.field.id}/readings?source=probe&limit=1000`),
     api(`/fields/${state.field.id}/readings/latest?limit=1000`),
   ]);
+  if (!wanted()) return;
   state.readings = readings.items;
   map.layers.sensors = readings.items;
   const latest = latestPage.items;
@@ -256,7 +273,9 @@ function watchJob(plan) {
 
 // ---- results ------------------------------------------------------------------------
 async function loadPlans(selectId) {
+  const wanted = ask("plans");
   const plans = await listAll(`/fields/${state.field.id}/plans`);
+  if (!wanted()) return;
   state.plans = plans;
   const select = $("plan-select");
   select.textContent = "";
@@ -284,7 +303,9 @@ $("plan-select").addEventListener("change", (e) => showPlan(Number(e.target.valu
 $("round-select").addEventListener("change", (e) => { state.round = Number(e.target.value); showRound(); });
 
 async function showPlan(id) {
+  const wanted = ask("plan");
   const plan = await api(`/plans/${id}`);
+  if (!wanted() || plan.field_id !== state.field?.id) return;
   state.plan = plan;
   const select = $("round-select");
   select.textContent = "";
@@ -357,7 +378,9 @@ function compare(done) {
 
 // ---- cruises ------------------------------------------------------------------------
 async function loadCruises() {
+  const wanted = ask("cruises");
   const cruises = await listAll(`/fields/${state.field.id}/cruises`);
+  if (!wanted()) return;
   const list = $("cruise-list");
   list.textContent = "";
   const visits = state.field.grid.map((row) => new Array(row.length).fill(0));
