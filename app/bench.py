@@ -15,15 +15,11 @@ from pathlib import Path
 
 import numpy as np
 
-from planner import (
-    ColonyParams,
-    PlanParams,
-    drought_truth,
-    map_factors,
-    move_weights,
-    plan,
-    run_colony,
-)
+from planner import ColonyParams, PlanParams, drought_truth, plan
+
+# The engine's parts, timed on their own: implementation, imported from their modules.
+from planner.colony import run_colony
+from planner.factors import map_factors, move_weights
 from planner.maps import BENCHMARK_MAPS, FARM_MAPS, generate
 from planner.reference import run_colony_reference
 

@@ -3,6 +3,17 @@
 A pure numerical library (numpy, scipy, numba); it knows nothing of HTTP or SQL. See
 ``docs/PLANNER.md`` for the algorithm and ``docs/planner.md`` for the design.
 
+The names below are the API: fields and maps (`FieldGrid`, `parse_text`, `load_map`,
+the terrain codes), where they lie (`GeoReference`), planning (`plan` with `PlanParams`,
+`ColonyParams`, `IrrigationParams`; `PlanResult`, `RoundResult`, `IrrigationPlan`,
+`Convergence`), a field's state between cruises (`FieldState`, `after_cruise`,
+`drought_grid`, `drought_truth`), `irrigated_mask`, `shortest_path`, and the errors.
+The rover side has its own public modules: `planner.vehicle` (PX4's Ackermann rover),
+`planner.route` (a round as the rover drives it), `planner.clearance`, `planner.dubins`,
+and `planner.maps` (bundled maps and benchmark families). Everything else (factors,
+the colony engine, compiled kernels, corridor search) is implementation: import it from
+its module when you mean to (the benchmark and the tests do).
+
 >>> from planner import parse_text, plan
 >>> field = parse_text("S.c\\nc#c\\nc.T")
 >>> result = plan(field, field.start, field.target, seed=0)
@@ -10,7 +21,7 @@ A pure numerical library (numpy, scipy, numba); it knows nothing of HTTP or SQL.
 (0, 0)
 """
 
-from planner.colony import ColonyParams, ColonyResult, Convergence, Progress, run_colony
+from planner.colony import ColonyParams, Convergence
 from planner.cruise import (
     Algorithm,
     FieldState,
@@ -30,8 +41,8 @@ from planner.errors import (
     PlanCancelled,
     PlannerError,
     SearchError,
+    TurnError,
 )
-from planner.factors import MapFactors, lookahead_side, map_factors, move_weights
 from planner.georef import GeoReference
 from planner.grid import (
     CROP,
@@ -44,13 +55,11 @@ from planner.grid import (
     WATER,
     Cell,
     FieldGrid,
-    load_image,
-    load_json,
     load_map,
     parse_text,
 )
-from planner.irrigation import IrrigationParams, IrrigationPlan, irrigated_mask, irrigation_plan
-from planner.optimal import corridor_shortest_path, path_length, shortest_path
+from planner.irrigation import IrrigationParams, IrrigationPlan, irrigated_mask
+from planner.optimal import shortest_path
 
 __all__ = [
     "CROP",
@@ -62,18 +71,15 @@ __all__ = [
     "TERRAIN_NAMES",
     "WATER",
     "Algorithm",
-    "after_cruise",
     "Cell",
     "CellError",
     "ColonyParams",
-    "ColonyResult",
     "Convergence",
     "FieldGrid",
     "FieldState",
     "GeoReference",
     "IrrigationParams",
     "IrrigationPlan",
-    "MapFactors",
     "MapFormatError",
     "NoPathError",
     "ParameterError",
@@ -81,23 +87,15 @@ __all__ = [
     "PlanParams",
     "PlanResult",
     "PlannerError",
-    "Progress",
     "RoundResult",
     "SearchError",
-    "corridor_shortest_path",
+    "TurnError",
+    "after_cruise",
     "drought_grid",
     "drought_truth",
     "irrigated_mask",
-    "irrigation_plan",
-    "load_image",
-    "load_json",
     "load_map",
-    "lookahead_side",
-    "map_factors",
-    "move_weights",
     "parse_text",
-    "path_length",
     "plan",
-    "run_colony",
     "shortest_path",
 ]

@@ -16,7 +16,8 @@ from collections import deque
 
 import numpy as np
 
-from planner import FieldGrid, corridor_shortest_path
+from planner.grid import FieldGrid
+from planner.optimal import corridor_shortest_path
 
 DIRS = [(-1, 0), (-1, 1), (0, 1), (1, 1), (1, 0), (1, -1), (0, -1), (-1, -1)]
 

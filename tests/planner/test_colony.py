@@ -12,12 +12,11 @@ from planner import (
     ParameterError,
     PlanCancelled,
     _kernels,
-    map_factors,
-    move_weights,
     plan,
-    run_colony,
     shortest_path,
 )
+from planner.colony import run_colony
+from planner.factors import map_factors, move_weights
 from planner.maps import generate
 from planner.reference import run_colony_reference
 

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from planner import lookahead_side, map_factors, move_weights
+from planner.factors import lookahead_side, map_factors, move_weights
 from planner.reference import eta_table
 
 from .helpers import grid

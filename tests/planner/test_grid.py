@@ -15,11 +15,10 @@ from planner import (
     FieldGrid,
     MapFormatError,
     ParameterError,
-    load_image,
-    load_json,
     load_map,
     parse_text,
 )
+from planner.grid import load_image, load_json
 
 from .helpers import grid, png_of
 

@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from planner import FieldGrid, IrrigationParams, ParameterError, irrigation_plan, parse_text
-from planner.irrigation import DETOUR, REFILL, RETURN, SPRAY
+from planner import FieldGrid, IrrigationParams, ParameterError, parse_text
+from planner.irrigation import DETOUR, REFILL, RETURN, SPRAY, irrigation_plan
 
 STRIP = parse_text("~.ccc\n~....", cell_size=2.0)
 PATH = np.array([[1, 1], [1, 2], [1, 3], [1, 4]])

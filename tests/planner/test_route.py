@@ -7,8 +7,9 @@ import numpy as np
 import pytest
 
 import planner
-from planner import IrrigationParams, NoPathError, irrigation_plan, parse_text
+from planner import IrrigationParams, NoPathError, parse_text
 from planner.clearance import clearance_at, room_to_turn
+from planner.irrigation import irrigation_plan
 from planner.route import MANOEUVRE, STOP, WAYPOINT, plan_route
 
 OPEN = parse_text("\n".join(["." * 14] * 10))
