@@ -31,7 +31,13 @@ from typing import Any, TypeVar
 
 from app.errors import Conflict, RoverUnavailable
 from app.rover.guard import distance_to_route, rest_of_part
-from app.rover.protocol import MISSION_RESULTS, NAV_WAYPOINT, MissionItemSpec, first_difference
+from app.rover.protocol import (
+    MISSION_RESULTS,
+    NAV_WAYPOINT,
+    MissionItemSpec,
+    distance_m,
+    first_difference,
+)
 from app.rover.state import (
     MISSION_STATES,
     ActiveMission,
@@ -100,6 +106,7 @@ class RoverLink:
         confirm_timeout_s: float = 8.0,
         off_route_m: float = 3.0,
         keep_out_m: float = 0.25,
+        hold_drift_m: float = 1.5,
         pump: PumpWiring | None = None,
         resume: ActiveMission | None = None,
     ) -> None:
@@ -110,6 +117,8 @@ class RoverLink:
         self.confirm_timeout_s = confirm_timeout_s
         self.off_route_m = off_route_m
         self.keep_out_m = keep_out_m
+        #: how far the rover may move during a stop before it is disarmed
+        self.hold_drift_m = hold_drift_m
         self.pump = pump or PumpWiring()
         self._resume = resume
         self._state = RoverState(url=url)
@@ -708,16 +717,19 @@ class RoverLink:
 
     async def _advance(self, rec: Recording, active: ActiveMission) -> None:
         """A part has ended: wait out its stop, then upload and start the next part."""
+        from mavsdk.plugins.action import ActionError
         from mavsdk.plugins.mission_raw import MissionRawError
 
         stop = active.stop_after(rec.part)
+        watch = _HoldWatch(self._get("lat"), self._get("lon"))
         try:
             if stop is not None:
                 kind = "refill" if stop.refill else "spray"
                 end = time.monotonic() + stop.seconds
                 while (left := end - time.monotonic()) > 0:
                     self._set(holding=kind, hold_left_s=round(left, 1))
-                    await asyncio.sleep(min(left, 0.5))
+                    await asyncio.sleep(min(left, 0.1))
+                    await self._stop_creeping(watch, active)
                 self._set(holding=None, hold_left_s=None)
             if rec.part == len(active.parts) - 1:
                 await self._finish("complete", None)
@@ -727,9 +739,12 @@ class RoverLink:
                 try:
                     await self._transfer(part)
                     rec.total = len(part)
+                    # Disarmed to stop a creep (below): telemetry may not say so yet.
+                    if watch.disarmed or not self._get("armed"):
+                        await self.action.arm()
                     await self.mission.start_mission()
                     break
-                except (Conflict, RoverUnavailable, MissionRawError) as exc:
+                except (Conflict, RoverUnavailable, MissionRawError, ActionError) as exc:
                     log.warning("part %d of mission %s: %s", rec.part + 2, rec.mission_id, exc)
                     if attempt == 3:
                         await self._finish("interrupted", f"part {rec.part + 2} failed: {exc}")
@@ -740,6 +755,32 @@ class RoverLink:
             self._set(part=rec.part + 1)
         finally:
             rec.advancing = False
+
+    async def _stop_creeping(self, watch: _HoldWatch, active: ActiveMission) -> None:
+        """Disarm a rover that moves during a stop: PX4's rover in HOLD drives back to its
+        hold point when it braked past it, and at a refill point beside the pond that
+        loop went 5 m into the water. Disarmed, the motors stop at once (the pump too);
+        the next part arms it again."""
+        lat, lon = self._get("lat"), self._get("lon")
+        if watch.disarmed or lat is None or lon is None or not self._get("armed"):
+            return
+        drift = watch.drift_m(lat, lon)
+        deep = active.keep_out.depth(lat, lon) if active.keep_out is not None else 0.0
+        if drift <= self.hold_drift_m and deep <= self.keep_out_m:
+            return
+        from mavsdk.plugins.action import ActionError
+
+        watch.disarmed = True
+        log.warning(
+            "rover moving during a stop (%.1f m from where it stopped, %.1f m into water, "
+            "obstacles or off the field): disarming it until the next part",
+            drift,
+            deep,
+        )
+        try:
+            await self.action.disarm()
+        except ActionError as exc:
+            log.warning("could not disarm the creeping rover: %s", exc)
 
     def _from_here(self, part: list[MissionItemSpec]) -> list[MissionItemSpec]:
         """The part with its first waypoint moved to where the rover stands.
@@ -845,3 +886,17 @@ def _same_part(planned: list[MissionItemSpec], got: list[MissionItemSpec]) -> bo
     if k is not None:
         got = [*got[:k], replace(got[k], x=planned[k].x, y=planned[k].y), *got[k + 1 :]]
     return first_difference(planned, got) is None
+
+
+@dataclass
+class _HoldWatch:
+    """Where the rover stood when a stop began, and whether it was disarmed since."""
+
+    lat: float | None
+    lon: float | None
+    disarmed: bool = False
+
+    def drift_m(self, lat: float, lon: float) -> float:
+        if self.lat is None or self.lon is None:
+            return 0.0
+        return distance_m((self.lat, self.lon), (lat, lon))

@@ -47,6 +47,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         default=0,
         help="after N waypoints, miss the next and drive straight on (PX4 did; once)",
     )
+    parser.add_argument(
+        "--hold-creep",
+        type=float,
+        default=0.0,
+        help="m/s the armed rover creeps on at after a mission ends, instead of standing",
+    )
     parser.add_argument("--no-sensor", action="store_true", help="carry no drought sensor")
     parser.add_argument("--truth-map", help="field map whose drought truth the sensor reads")
     parser.add_argument(
@@ -71,6 +77,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             args.capacity,
             args.glitch_every,
             args.runaway_after,
+            args.hold_creep,
         ),
         truth=truth,
         sensor=not args.no_sensor,

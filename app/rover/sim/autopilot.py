@@ -55,6 +55,7 @@ class Faults:
     capacity: int = 2000
     glitch_every: int = 0
     runaway_after: int = 0
+    hold_creep: float = 0.0
 
 
 class SimRover:
@@ -82,6 +83,7 @@ class SimRover:
             self._local,
             State(0.0, 0.0, math.radians(heading_deg)),
             runaway_after=self.faults.runaway_after,
+            hold_creep=self.faults.hold_creep,
         )
         self.armed = False
         self.battery = 100.0

@@ -18,6 +18,9 @@ Pure Python over `planner.vehicle` (no MAVLink here), so it is testable on its o
   the next one and drives straight on for good, as PX4's SIH rover did in SITL when it
   overshot a waypoint outside its acceptance radius (``docs/rover.md``). HOLD or a new
   upload ends it.
+* ``hold_creep`` (a fault, m/s): after a mission ends, the armed rover does not stand
+  but creeps on along its heading, as PX4's SIH rover loitering back to its hold point
+  did at stops (once 5 m into the orchard's pond, `docs/rover.md`).
 """
 
 from __future__ import annotations
@@ -54,6 +57,7 @@ class Executor:
     _leg_start: tuple[float, float] | None = None
     _target: tuple[float, float] | None = None
     runaway_after: int = 0
+    hold_creep: float = 0.0
     reached: int = 0
     running_away: bool = False
 
@@ -175,6 +179,10 @@ class Executor:
     def _loiter(self, dt: float, armed: bool) -> None:
         """Stand at the hold point, driving back to it if braking carried the rover past."""
         s, v = self.state, self.vehicle
+        if armed and self.finished and self.hold_creep > 0:
+            s.north += self.hold_creep * math.cos(s.heading) * dt
+            s.east += self.hold_creep * math.sin(s.heading) * dt
+            return
         point = self.hold_point
         dist = math.hypot(point[0] - s.north, point[1] - s.east) if point else 0.0
         if not armed or point is None or dist <= v.nav_acc_rad:
