@@ -105,7 +105,7 @@ class RoverLink:
         lost_timeout_s: float = 30.0,
         confirm_timeout_s: float = 8.0,
         off_route_m: float = 3.0,
-        keep_out_m: float = 0.25,
+        keep_out_m: float = 0.4,
         hold_drift_m: float = 1.5,
         pump: PumpWiring | None = None,
         resume: ActiveMission | None = None,

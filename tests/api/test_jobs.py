@@ -106,9 +106,12 @@ def test_server_sent_events_until_the_job_ends(client: TestClient) -> None:
     assert events[-1][1]["state"] == "done" and events[-1][1]["done"] == 180
     done = [e["done"] for n, e in events if n == "progress"]
     assert done == sorted(done)
-    assert (
-        client.get(f"/api/jobs/{job_id}/events").status_code == 200
-    )  # an ended job: one event and end
+    # An ended job: its state once, then the end.
+    again = client.get(f"/api/jobs/{job_id}/events")
+    assert again.status_code == 200
+    frames = [f for f in again.text.split("\n\n") if f.strip()]
+    assert [f.splitlines()[0] for f in frames] == ["event: progress", "event: end"]
+    assert json.loads(frames[-1].splitlines()[1][6:])["state"] == "done"
 
 
 def test_a_worker_whose_job_was_claimed_again_stops_and_writes_nothing(

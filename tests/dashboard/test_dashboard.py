@@ -72,7 +72,8 @@ def test_map_to_plan_to_rover_to_recorded_cruise(
     assert "iteration 60 of 60" in page.text_content("#job-state")
     page.wait_for_selector("#metrics tr")
     page.wait_for_selector("#convergence canvas")
-    plans = httpx.get(f"{stack['url']}/api/fields/1/plans").json()["items"]
+    field_id = page.evaluate("document.querySelector('#field-list [aria-current=true]').dataset.id")
+    plans = httpx.get(f"{stack['url']}/api/fields/{field_id}/plans").json()["items"]
     plan = httpx.get(f"{stack['url']}/api/plans/{plans[-1]['id']}").json()
     path = plan["results"][0]["path"]
     middle = path[len(path) // 2]
