@@ -612,15 +612,24 @@ class RoverLink:
         return UploadReport(len(items), seconds)
 
     async def _await_accepted(self, count: int, began: float) -> None:
+        """Wait for PX4 to report the mission it checked: NO_MISSION with a reason (its
+        feasibility check refused it) is a refusal at once; a silent NO_MISSION can be a
+        MISSION_CURRENT sent before the check ran (seen once in CI), so only one that
+        lasts the whole wait is."""
         deadline = time.monotonic() + 3.0
+        refused = False
         while time.monotonic() < deadline:
             cur = self._current
             if cur.get("total") == count and cur.get("state", 0) != 0:
-                if cur["state"] == 1:
-                    words = self._texts_since(began) or "no reason given"
+                refused = cur["state"] == 1
+                if not refused:
+                    return
+                words = self._texts_since(began)
+                if words:
                     raise Conflict(f"the vehicle stored the mission but will not run it: {words}")
-                return
             await asyncio.sleep(0.05)
+        if refused:
+            raise Conflict("the vehicle stored the mission but will not run it: no reason given")
 
     def load(self, mission: ActiveMission) -> None:
         """The uploaded mission FieldAnt recorded; from the app, after `upload`."""
