@@ -43,14 +43,9 @@ class KeepOut:
 
     def deepest(self, lat: NDArray[np.float64], lon: NDArray[np.float64]) -> float:
         """The deepest of the points ``lat, lon`` inside non-drivable ground (metres)."""
-        return max(-self.closest(lat, lon), 0.0)
-
-    def closest(self, lat: NDArray[np.float64], lon: NDArray[np.float64]) -> float:
-        """The least clearance of the points from non-drivable ground (metres; negative
-        inside it)."""
         r, c = self.georef.latlon_to_grid(lat, lon)
         clear = clearance_at(self.field, np.asarray(r) - 0.5, np.asarray(c) - 0.5)
-        return float(clear.min(initial=np.inf))
+        return float(max(-clear.min(initial=np.inf), 0.0))
 
 
 def distance_to_route(lat: float, lon: float, items: list[MissionItemSpec]) -> float:
@@ -78,10 +73,6 @@ def distance_to_route(lat: float, lon: float, items: list[MissionItemSpec]) -> f
     return float(np.hypot(nearest[:, 0], nearest[:, 1]).min())
 
 
-#: clearance a turn back should keep from no-go ground: PX4 cuts corners by about this
-TURN_MARGIN_M = 0.5
-
-
 def rest_of_part(
     items: list[MissionItemSpec],
     seq: int,
@@ -98,8 +89,7 @@ def rest_of_part(
     from the rover's pose onto the leg of the waypoint it missed, pump off (the rover
     has usually overshot it: sent straight back at it, PX4 overshoots again). Of the six
     Dubins words, the shortest whose polygon and arcs keep out of ``keep_out`` (or, when
-    all of them cross it, the one that goes least deep); wider radii are tried too, and a
-    turn keeping `TURN_MARGIN_M` from it is preferred to one that only just misses it."""
+    all of them cross it, the one that goes least deep)."""
     seq = max(seq, 0)
     target = next((k for k in range(seq, len(items)) if items[k].command == NAV_WAYPOINT), None)
     start = target if target is not None else seq
@@ -145,27 +135,16 @@ def _turn_onto(
     if math.hypot(goal[0] - origin[0], goal[1] - origin[1]) < 1e-3:
         return []
     leg = math.atan2(goal[1] - origin[1], goal[0] - origin[0])
-    pose = (0.0, 0.0, math.radians(heading_deg))
-    if keep_out is None:
-        curve = words(pose, (*goal, leg), radius)[0]
-    else:
-        # Wider turns too: PX4 turns wider than its minimum radius, and near the field's
-        # edge a wide turn may be the only one that stays on the field.
-        found = [
-            c for r in (radius, 1.5 * radius, 2 * radius) for c in words(pose, (*goal, leg), r)
-        ]
-        curves = sorted(found, key=lambda c: c.length)
+    curves = words((0.0, 0.0, math.radians(heading_deg)), (*goal, leg), radius)
 
-        def clearance(curve: Curve) -> float:
-            # PX4 drives between the polygon and the arcs (it cuts corners): check both.
-            ne = np.vstack([curve.sample(0.25), _densified(curve.polygon(), 0.25)])
-            return keep_out.closest(lat + ne[:, 0] / _M_PER_DEG, lon + ne[:, 1] / east_per_deg)
+    def depth(curve: Curve) -> float:
+        if keep_out is None:
+            return 0.0
+        # PX4 drives between the polygon and the arcs (it cuts corners): check both.
+        ne = np.vstack([curve.sample(0.25), _densified(curve.polygon(), 0.25)])
+        return keep_out.deepest(lat + ne[:, 0] / _M_PER_DEG, lon + ne[:, 1] / east_per_deg)
 
-        room = [clearance(c) for c in curves]
-        margin = next((k for k, m in enumerate(room) if m >= TURN_MARGIN_M), None)
-        clear = next((k for k, m in enumerate(room) if m >= 0.0), None)
-        pick = margin if margin is not None else clear
-        curve = curves[pick if pick is not None else int(np.argmax(room))]
+    curve = next((c for c in curves if depth(c) == 0.0), None) or min(curves, key=depth)
     corners = curve.polygon()[1:-1]
     return [
         replace(
