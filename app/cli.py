@@ -14,7 +14,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import NoReturn
 
-from app.limits import DEFAULT_SEED, LIMITS
+from app.limits import LIMITS, random_seed
 from planner import Cell, ColonyParams, FieldGrid, PlannerError, PlanParams, drought_truth, plan
 from planner.maps import BENCHMARK_MAPS, FARM_MAPS, bundled_map, bundled_maps, generate
 
@@ -83,7 +83,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--iterations", type=_bounded(1, LIMITS.iterations), default=100, help="default 100"
     )
     p.add_argument(
-        "--seed", type=_bounded(0, LIMITS.seed), default=DEFAULT_SEED, help="seed (default 0)"
+        "--seed", type=_bounded(0, LIMITS.seed), help="seed (default: a random one, printed)"
     )
     p.add_argument(
         "--simulate-readings",
@@ -154,6 +154,9 @@ class _Progress:
 
 def _plan(args: argparse.Namespace) -> int:
     from app.report import plan_to_dict, round_table, route_picture
+
+    if args.seed is None:  # the map families are generated from it too
+        args.seed = random_seed()
 
     field = _load(args)
     start = args.start or field.start

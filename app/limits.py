@@ -6,6 +6,7 @@ plan on the largest field stays within a working day on a farm computer.
 
 from __future__ import annotations
 
+import secrets
 from dataclasses import dataclass
 
 
@@ -25,6 +26,8 @@ class Limits:
 
 LIMITS = Limits()
 
-#: The seed of a plan request that gives none: plans are reproducible by default (the same
-#: field, request and history give the same routes), and the plan reports its seed.
-DEFAULT_SEED = 0
+
+def random_seed() -> int:
+    """The seed of a request that gives none (API and CLI alike): a random one, which the
+    plan reports, so that any plan can be made again."""
+    return secrets.randbelow(LIMITS.seed + 1)

@@ -1,6 +1,7 @@
 """The ``fieldant`` command line, run as a user runs it."""
 
 import json
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -21,7 +22,7 @@ def test_plan_json_has_the_documented_shape() -> None:
     assert done.returncode == 0, done.stderr
     doc = json.loads(done.stdout)
     assert doc["field"] == {"rows": 40, "cols": 40}
-    assert doc["algorithm"] == "bayes" and doc["seed"] == 0
+    assert doc["algorithm"] == "bayes" and 0 <= doc["seed"] < 2**31  # random, reported
     assert doc["rounds"] == 2
     r1, r2 = doc["results"]
     assert r1["round"] == 1 and r2["round"] == 2
@@ -41,7 +42,7 @@ def test_plan_human_output_shows_table_and_route(
     path.write_text("S.....\n.####.\n.....T\n")
     assert main(["plan", str(path), "--ants", "10", "--iterations", "5", "--cell-size", "2"]) == 0
     out = capsys.readouterr().out
-    assert "strip: 3x6 cells of 2 m, bayes, seed 0" in out
+    assert re.search(r"strip: 3x6 cells of 2 m, bayes, seed \d+\n", out)  # the random one
     assert "round 1:" in out and "S*****" in out.replace(".", "*") and "T" in out
     lines = out.splitlines()
     assert lines[1].split()[:3] == ["round", "length", "optimal"]

@@ -6,7 +6,7 @@ from typing import Annotated, Literal
 
 from pydantic import Field
 
-from app.limits import DEFAULT_SEED, LIMITS
+from app.limits import LIMITS
 from app.schemas.common import Cell, CellRow, LatLon, Number, Read, Strict
 from app.schemas.job import JobRead
 
@@ -29,7 +29,11 @@ class PlanCreate(Strict):
     target: Cell
     rounds: Annotated[int, Number, Field(ge=1, le=LIMITS.rounds)] = 1
     algorithm: Literal["bayes", "classic"] = "bayes"
-    seed: Annotated[int, Number, Field(ge=0, le=LIMITS.seed)] = DEFAULT_SEED
+    seed: Annotated[
+        int | None,
+        Number,
+        Field(ge=0, le=LIMITS.seed, description="null or absent: a random one, reported"),
+    ] = None
     colony: ColonySettings = ColonySettings()
     spray_radius: Annotated[int, Number, Field(ge=0, le=LIMITS.spray_radius)] = 1
     tank_litres: Annotated[float, Number, Field(gt=0, le=10_000)] = 20.0

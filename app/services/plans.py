@@ -11,6 +11,7 @@ from sqlalchemy.orm import Session
 from app.config import Settings
 from app.db import get_or_404
 from app.errors import InvalidInput, NotFound
+from app.limits import random_seed
 from app.models import Field, Job, Plan
 from app.schemas.job import JobRead
 from app.schemas.plan import PlanCreate, PlanRead, PlanSettings, PlanStatus, RoundResult
@@ -74,7 +75,7 @@ def create(
         target_row=target[0],
         target_col=target[1],
         rounds=data.rounds,
-        seed=data.seed,
+        seed=data.seed if data.seed is not None else random_seed(),
         params=params,
     )
     session.add(plan)

@@ -164,7 +164,8 @@ def test_the_cli_and_the_service_plan_the_same_field_alike(
     assert [{k: r[k] for k in keys} for r in served] == [{k: r[k] for k in keys} for r in cli]
     # With a simulated sensor, round 2 knows what round 1 read: on the demo farm it
     # waters less than the cautious round 2 of a plan made before anything is driven.
-    farm = ["plan", "farm", "--rounds", "2", "--ants", "20", "--iterations", "10", "--json"]
+    farm = ["plan", "farm", "--rounds", "2", "--ants", "20", "--iterations", "10", "--seed", "0"]
+    farm.append("--json")
     known = json.loads(fieldant(*farm).stdout)["results"]
     simulated = json.loads(fieldant(*farm, "--simulate-readings").stdout)["results"]
     assert simulated[0] == {**known[0], "seconds": simulated[0]["seconds"]}

@@ -204,7 +204,7 @@ def test_a_generated_client_walks_the_whole_api(
         ),
     )
     plan = parsed(queued, 202, "PlanRead")
-    assert queued.headers["location"] == f"/api/plans/{plan.id}" and plan.seed == 0
+    assert queued.headers["location"] == f"/api/plans/{plan.id}" and 0 <= plan.seed < 2**31
     events = follow(server.url + f"/api/jobs/{plan.job.id}/events")
     assert {name for name, _ in events} == {"progress", "end"} and events[-1][0] == "end"
     jobs = [models.JobRead.from_dict(data) for _, data in events]
