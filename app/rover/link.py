@@ -30,7 +30,7 @@ from dataclasses import dataclass, replace
 from typing import Any, TypeVar
 
 from app.errors import Conflict, RoverUnavailable
-from app.rover.guard import distance_to_route, rest_of_part
+from app.rover.guard import KeepOut, distance_to_route, rest_of_part
 from app.rover.protocol import (
     MISSION_RESULTS,
     NAV_WAYPOINT,
@@ -319,6 +319,11 @@ class RoverLink:
                 rec.pending.append(Sample(time.time(), lat, lon, self._get("pump") or 0.0))
                 self._guard(rec, lat, lon)
 
+    @property
+    def _keep_out(self) -> KeepOut | None:
+        """The loaded mission's non-drivable ground (None before one is loaded)."""
+        return self.active.keep_out if self.active is not None else None
+
     def _guard(self, rec: Recording, lat: float, lon: float) -> None:
         """Put a rover that left the part it drives back on it (see `app.rover.guard`)."""
         if rec.recovering or rec.advancing or self._finishing or not self._on_vehicle:
@@ -326,13 +331,12 @@ class RoverLink:
         if self._current.get("state") != 3 or self._get("mode") != "MISSION":
             return
         off = distance_to_route(lat, lon, self._on_vehicle)
-        keep_out = self.active.keep_out if self.active is not None else None
-        deep = keep_out.depth(lat, lon) if keep_out is not None else 0.0
+        deep = self._keep_out.depth(lat, lon) if self._keep_out is not None else 0.0
         if off > self.off_route_m or deep > self.keep_out_m:
             rec.recovering = True
             self._hold_task = self._loop.create_task(self._recover(rec, off, deep))
 
-    async def _recover(self, rec: Recording, off: float, deep: float = 0.0) -> None:
+    async def _recover(self, rec: Recording, off: float, deep: float) -> None:
         from mavsdk.plugins.mission_raw import MissionRawError
 
         seq = self._current.get("seq", 0)
@@ -358,9 +362,8 @@ class RoverLink:
             )
             await self._hold_vehicle()
             lat, lon = self._get("lat"), self._get("lon")
-            keep_out = self.active.keep_out if self.active is not None else None
             part = rest_of_part(
-                self._on_vehicle, seq, lat, lon, self._get("heading"), keep_out=keep_out
+                self._on_vehicle, seq, lat, lon, self._get("heading"), keep_out=self._keep_out
             )
             await self._transfer(part)
             rec.total = len(part)

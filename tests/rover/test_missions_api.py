@@ -397,29 +397,22 @@ def test_a_rover_running_into_keep_out_ground_is_held_at_once(tmp_path: Path) ->
 
 
 def test_a_rover_creeping_during_a_stop_is_disarmed_and_armed_for_the_next_part(
-    tmp_path: Path,
+    stack: dict[str, Any],
 ) -> None:
     """PX4's rover loitering back to its hold point once drove 5 m into a pond during a
     refill stop: a rover that moves during a stop is disarmed, and armed again to drive
     the next part."""
-    port = free_udp_port()
-    (tmp_path / "farm.txt").write_text("\n".join(FARM) + "\n")
-    server = make_server(tmp_path, port)
-    server.start()
-    try:
-        with (
-            server.client() as api,
-            sim_rover(*rover_args(tmp_path, "--hold-creep", "1.0"), speedup=4, port=port),
-        ):
-            field, plan = planned_round(api)
-            wait_for(lambda: connected(api), 20, "the rover link")
-            mission = api.post(f"/api/plans/{plan['id']}/rounds/1/mission").json()
-            assert mission["part_count"] > 1  # it has stops between parts
-            assert api.post(f"/api/missions/{mission['id']}/start").status_code == 200
-            done = wait_for(lambda: ended(api, mission["id"]), 120, "the mission to end")
-            assert done["state"] == "complete", done
-        log = server.log.read_text()
-        assert "moving during a stop" in log and "disarming it until the next part" in log
-        assert "could not disarm" not in log
-    finally:
-        server.stop()
+    api: httpx.Client = stack["api"]
+    field, plan = planned_round(api)
+    with sim_rover(
+        *rover_args(stack["data"], "--hold-creep", "1.0"), speedup=4, port=stack["port"]
+    ):
+        wait_for(lambda: connected(api), 20, "the rover link")
+        mission = api.post(f"/api/plans/{plan['id']}/rounds/1/mission").json()
+        assert mission["part_count"] > 1  # it has stops between parts
+        assert api.post(f"/api/missions/{mission['id']}/start").status_code == 200
+        done = wait_for(lambda: ended(api, mission["id"]), 120, "the mission to end")
+    assert done["state"] == "complete", done
+    log = stack["server"].log.read_text()
+    assert "moving during a stop" in log and "disarming it until the next part" in log
+    assert "could not disarm" not in log
