@@ -48,7 +48,8 @@ def list_plans(
     return page_body(request, listed, total, win)
 
 
-@router.get("/plans/{plan_id}")
-def read_plan(session: SessionDep, plan_id: int) -> PlanRead:
+@router.get("/plans/{plan_id}", response_model=PlanRead)
+def read_plan(session: SessionDep, plan_id: int) -> Response:
     """Status and, when done, every round: path (cells, lat/lon), water, drive, curve."""
-    return plans.read(session=session, plan=plans.get(session=session, plan_id=plan_id))
+    body = plans.read_json(session=session, plan_id=plan_id)
+    return Response(body, media_type="application/json")

@@ -24,5 +24,6 @@ class Plan(Base):
     rounds: Mapped[int] = mapped_column(Integer)
     seed: Mapped[int] = mapped_column(Integer)
     params: Mapped[dict[str, Any]] = mapped_column(JSON)
-    result: Mapped[list[dict[str, Any]] | None] = mapped_column(JSON, nullable=True)
+    # Hundreds of kilobytes on a farm: loaded only when read (lists never need it).
+    result: Mapped[list[dict[str, Any]] | None] = mapped_column(JSON, nullable=True, deferred=True)
     created_at: Mapped[datetime] = mapped_column(UTCDateTime(), default=utcnow)

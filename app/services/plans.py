@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import threading
+from collections import OrderedDict
 from collections.abc import Sequence
 from typing import Any
 
@@ -13,6 +15,7 @@ from app.db import get_or_404
 from app.errors import InvalidInput, NotFound
 from app.limits import random_seed
 from app.models import Field, Job, Plan
+from app.models.job import FINAL
 from app.schemas.job import JobRead
 from app.schemas.plan import PlanCreate, PlanRead, PlanSettings, PlanStatus, RoundResult
 from app.services import jobs
@@ -94,8 +97,10 @@ def list_for_field(
     return page(session, select(Plan).where(Plan.field_id == field_id).order_by(Plan.id), window)
 
 
-def read(*, session: Session, plan: Plan, with_results: bool = True) -> PlanRead:
-    job = jobs.latest_for_plan(session=session, plan_id=plan.id)
+def read(
+    *, session: Session, plan: Plan, with_results: bool = True, job: Job | None = None
+) -> PlanRead:
+    job = job or jobs.latest_for_plan(session=session, plan_id=plan.id)
     return PlanRead(
         id=plan.id,
         field_id=plan.field_id,
@@ -112,6 +117,36 @@ def read(*, session: Session, plan: Plan, with_results: bool = True) -> PlanRead
         if with_results and plan.result
         else None,
     )
+
+
+_ENDED = frozenset(FINAL)
+_bodies: OrderedDict[tuple[int, str, int, str], bytes] = OrderedDict()
+_bodies_lock = threading.Lock()
+_BODIES_KEPT = 32
+
+
+def read_json(*, session: Session, plan_id: int) -> bytes:
+    """The plan as `read` gives it, as JSON. A plan whose job has ended never changes,
+    so its body is kept (the last few): decoding and validating a farm's results took
+    16 ms a request, the largest cost of the dashboard's reads under load."""
+    plan = get(session=session, plan_id=plan_id)
+    job = jobs.latest_for_plan(session=session, plan_id=plan.id)
+    # The creation time too: SQLite may give a deleted plan's id to a new one.
+    ended = job is not None and job.state in _ENDED
+    key = (plan.id, plan.created_at.isoformat(), job.id, job.state) if job and ended else None
+    if key is not None:
+        with _bodies_lock:
+            body = _bodies.get(key)
+            if body is not None:
+                _bodies.move_to_end(key)
+                return body
+    body = read(session=session, plan=plan, job=job).model_dump_json().encode()
+    if key is not None:
+        with _bodies_lock:
+            _bodies[key] = body
+            while len(_bodies) > _BODIES_KEPT:
+                _bodies.popitem(last=False)
+    return body
 
 
 def round_result(*, plan: Plan, number: int) -> dict[str, Any]:

@@ -170,3 +170,22 @@ def test_the_cli_and_the_service_plan_the_same_field_alike(
     simulated = json.loads(fieldant(*farm, "--simulate-readings").stdout)["results"]
     assert simulated[0] == {**known[0], "seconds": simulated[0]["seconds"]}
     assert simulated[1]["litres"] < 0.95 * known[1]["litres"]
+
+
+def test_a_finished_plan_read_again_is_the_same_and_a_new_one_is_its_own(
+    client: TestClient,
+) -> None:
+    # A finished plan's body is kept between reads; a plan that gets a deleted plan's id
+    # (SQLite reuses the highest rowid) must not be served the old one's.
+    first = make_field(client)
+    old = submit(client, first["id"])
+    wait_job(client, old["job"]["id"])
+    body = client.get(f"/api/plans/{old['id']}").json()
+    assert client.get(f"/api/plans/{old['id']}").json() == body
+    assert client.delete(f"/api/fields/{first['id']}?confirm=true").status_code == 204
+    other = make_field(client)
+    new = submit(client, other["id"], start=[6, 11], target=[0, 2])
+    wait_job(client, new["job"]["id"])
+    served = client.get(f"/api/plans/{new['id']}").json()
+    assert served["field_id"] == other["id"] and served["start"] == [6, 11]
+    assert served["results"][0]["path"][0] == [6, 11]
