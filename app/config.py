@@ -57,6 +57,7 @@ class Settings(BaseSettings):
     # drivable cells x ants x iterations x rounds; about 5e7 a second on one core
     max_plan_work: float = Field(default=5e10, gt=0)
     job_timeout_s: float = Field(default=3600.0, gt=0)
+    job_memory_mb: float = Field(default=2048.0, gt=0)
     progress_interval_s: float = Field(default=0.25, gt=0, le=10)
 
     @property

@@ -104,6 +104,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             settings.workers,
             settings.progress_interval_s,
             timeout_s=settings.job_timeout_s,
+            memory_mb=settings.job_memory_mb,
         )
         pool.start()
         cpu = CpuPool(settings.cpu_workers)

@@ -3,13 +3,16 @@
 Each job gets a process of its own, forked from a fork server that has imported the
 planner once (fast start, full isolation: a crash takes down one job, never the server).
 The dispatcher notices a worker that died without finishing its job and marks the job
-failed with the exit code.
+failed with the exit code, and kills one that runs longer than its time limit or holds
+more memory than its memory limit (resident set, read from ``/proc`` every poll: an
+address-space rlimit would break numba, which reserves address space it never uses).
 """
 
 from __future__ import annotations
 
 import logging
 import multiprocessing
+import os
 import threading
 import time
 from multiprocessing.context import ForkServerContext
@@ -43,6 +46,7 @@ class LocalWorkerPool:
         progress_interval: float = 0.25,
         poll_s: float = 0.5,
         timeout_s: float = 3600.0,
+        memory_mb: float = 2048.0,
     ) -> None:
         self.db_url = db_url
         self.factory = factory
@@ -50,6 +54,7 @@ class LocalWorkerPool:
         self.progress_interval = progress_interval
         self.poll_s = poll_s
         self.timeout_s = timeout_s
+        self.memory_mb = memory_mb
         self._began: dict[int, float] = {}
         self._ctx = _context()
         self._running: dict[int, tuple[BaseProcess, int]] = {}  # job id: (worker, attempt)
@@ -103,18 +108,28 @@ class LocalWorkerPool:
                 .values(state=FAILED, finished_at=utcnow(), error=error)
             )
 
+    def _over_limit(self, job_id: int, proc: BaseProcess) -> str | None:
+        """Why the worker must stop now (the machine is shared), or None."""
+        if time.monotonic() - self._began.get(job_id, time.monotonic()) > self.timeout_s:
+            return (
+                f"the job ran longer than the {self.timeout_s:g} s limit "
+                "(FIELDANT_JOB_TIMEOUT_S): use fewer ants, iterations or rounds"
+            )
+        mb = resident_mb(proc.pid)
+        if mb is not None and mb > self.memory_mb:
+            return (
+                f"the job used {mb:.0f} MB of memory, more than the {self.memory_mb:g} MB "
+                "limit (FIELDANT_JOB_MEMORY_MB): plan a smaller field or fewer ants"
+            )
+        return None
+
     def _reap(self) -> None:
         for job_id, (proc, attempt) in list(self._running.items()):
-            late = time.monotonic() - self._began.get(job_id, time.monotonic()) > self.timeout_s
-            if proc.is_alive() and late:
-                proc.kill()  # a wall-clock limit per job: the machine is shared
+            why = self._over_limit(job_id, proc) if proc.is_alive() else None
+            if why is not None:
+                proc.kill()
                 proc.join(timeout=10)
-                self._fail(
-                    job_id,
-                    attempt,
-                    f"the job ran longer than the {self.timeout_s:g} s limit "
-                    "(FIELDANT_JOB_TIMEOUT_S): use fewer ants, iterations or rounds",
-                )
+                self._fail(job_id, attempt, why)
             if proc.is_alive():
                 continue
             proc.join()
@@ -144,3 +159,15 @@ class LocalWorkerPool:
             self._began[job_id] = time.monotonic()
             with session_scope(self.factory) as s:
                 s.execute(update(Job).where(Job.id == job_id).values(worker_pid=proc.pid))
+
+
+def resident_mb(pid: int | None) -> float | None:
+    """Resident memory of process ``pid`` in MB (None where ``/proc`` does not say)."""
+    if pid is None:
+        return None
+    try:
+        with open(f"/proc/{pid}/statm") as f:
+            pages = int(f.read().split()[1])
+    except (OSError, ValueError, IndexError):
+        return None
+    return pages * os.sysconf("SC_PAGE_SIZE") / 2**20
