@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: run test lint typecheck bench install browser clean
+.PHONY: run test lint typecheck bench install browser postgres clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -32,8 +32,14 @@ browser:
 	@command -v chromium-headless-shell >/dev/null || command -v chromium >/dev/null || \
 	    { apt-get update -qq && apt-get install -y -qq chromium-headless-shell fonts-liberation; }
 
-test: lint typecheck browser
+# The API tests run a second time on PostgreSQL (a throwaway server: tests/pg.py).
+postgres:
+	@command -v initdb >/dev/null || ls /usr/lib/postgresql/*/bin/initdb >/dev/null 2>&1 || \
+	    { apt-get update -qq && apt-get install -y -qq postgresql; }
+
+test: lint typecheck browser postgres
 	$(BIN)/python -m pytest
+	FIELDANT_TEST_DATABASE=postgres $(BIN)/python -m pytest tests/api -q
 
 bench: $(STAMP)
 	$(BIN)/fieldant bench

@@ -1,4 +1,5 @@
-"""API tests: the real app with its lifespan, on a temporary SQLite file."""
+"""API tests: the real app with its lifespan, on a temporary SQLite file (or, with
+``FIELDANT_TEST_DATABASE=postgres``, a fresh PostgreSQL database: see `tests.pg`)."""
 
 from __future__ import annotations
 
@@ -11,6 +12,7 @@ from fastapi.testclient import TestClient
 
 from app.config import Settings
 from app.main import create_app
+from tests import pg
 
 TOKEN = "test-token"
 
@@ -25,10 +27,28 @@ FARM = [
 ]
 
 
+@pytest.fixture(scope="session")
+def database_server() -> Iterator[str | None]:
+    if pg.WANTED != "postgres":
+        yield None
+        return
+    with pg.server() as base:
+        yield base
+
+
 @pytest.fixture
-def settings(tmp_path: Path) -> Settings:
+def database_url(database_server: str | None, tmp_path: Path) -> str:
+    """The database of one test: a SQLite file in its folder, or a new PostgreSQL one."""
+    if database_server is None:
+        return f"sqlite:///{tmp_path / 'fieldant.db'}"
+    return pg.fresh_database(database_server)
+
+
+@pytest.fixture
+def settings(tmp_path: Path, database_url: str) -> Settings:
     return Settings(
         data_dir=tmp_path,
+        database_url=database_url,
         workers=2,
         demo_field=False,
         api_token=TOKEN,

@@ -13,10 +13,11 @@ from tests.e2e.conftest import Server, free_port
 from .conftest import FARM
 
 
-def test_forty_uploads_at_once_are_all_stored(tmp_path: Path) -> None:
+def test_forty_uploads_at_once_are_all_stored(tmp_path: Path, database_url: str) -> None:
     server = Server(
         tmp_path,
         free_port(),
+        FIELDANT_DATABASE_URL=database_url,
         FIELDANT_WORKERS="2",
         FIELDANT_PROGRESS_INTERVAL_S="0.05",
         FIELDANT_DEMO_FIELD="false",
@@ -64,11 +65,17 @@ def test_forty_uploads_at_once_are_all_stored(tmp_path: Path) -> None:
 
 
 def test_thirty_dashboards_following_a_job_leave_the_pool_for_everyone_else(
-    tmp_path: Path,
+    tmp_path: Path, database_url: str
 ) -> None:
     # A stream holds no database connection while it waits (the request's session closes
     # when the route returns), so followers cannot exhaust the pool (5 + 10 overflow).
-    server = Server(tmp_path, free_port(), FIELDANT_WORKERS="1", FIELDANT_DEMO_FIELD="false")
+    server = Server(
+        tmp_path,
+        free_port(),
+        FIELDANT_WORKERS="1",
+        FIELDANT_DEMO_FIELD="false",
+        FIELDANT_DATABASE_URL=database_url,
+    )
     server.start()
     try:
         with server.client() as api:

@@ -12,6 +12,7 @@ from fastapi.testclient import TestClient
 
 from app.config import Settings
 from app.main import create_app
+from tests import pg
 
 from .conftest import FARM, TOKEN
 
@@ -19,9 +20,12 @@ FAR_FUTURE = "9999-12-31T23:00-05:00"  # valid ISO 8601, but year 10000 in UTC
 
 
 @pytest.fixture(scope="module")
-def api(tmp_path_factory: pytest.TempPathFactory) -> Iterator[TestClient]:
+def api(
+    tmp_path_factory: pytest.TempPathFactory, database_server: str | None
+) -> Iterator[TestClient]:
     settings = Settings(
         data_dir=tmp_path_factory.mktemp("hostile"),
+        database_url=pg.fresh_database(database_server) if database_server else None,
         workers=1,
         demo_field=False,
         api_token=TOKEN,

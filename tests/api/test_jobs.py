@@ -144,7 +144,9 @@ def test_a_worker_whose_job_was_claimed_again_stops_and_writes_nothing(
     assert client.get(f"/api/plans/{plan['id']}").json()["results"] in (None, [])
 
 
-def test_a_job_over_the_time_limit_is_stopped_and_says_why(tmp_path: Path) -> None:
+def test_a_job_over_the_time_limit_is_stopped_and_says_why(
+    tmp_path: Path, database_url: str
+) -> None:
     from app.config import Settings
     from app.main import create_app
 
@@ -152,6 +154,7 @@ def test_a_job_over_the_time_limit_is_stopped_and_says_why(tmp_path: Path) -> No
 
     settings = Settings(
         data_dir=tmp_path,
+        database_url=database_url,
         workers=1,
         demo_field=False,
         api_token=TOKEN,
@@ -167,3 +170,33 @@ def test_a_job_over_the_time_limit_is_stopped_and_says_why(tmp_path: Path) -> No
         done = wait_job(c, job["id"], timeout=30)
         assert done["state"] == "failed" and "longer than the 2 s limit" in done["error"]
         assert time.monotonic() - began < 10
+
+
+def test_a_job_over_the_memory_limit_is_stopped_and_says_why(
+    tmp_path: Path, database_url: str
+) -> None:
+    from app.config import Settings
+    from app.main import create_app
+
+    from .conftest import TOKEN
+
+    # A worker holds the planner's libraries (numpy, scipy, numba): far over 5 MB.
+    settings = Settings(
+        data_dir=tmp_path,
+        database_url=database_url,
+        workers=1,
+        demo_field=False,
+        api_token=TOKEN,
+        rover_url=None,
+        job_memory_mb=5.0,
+    )
+    with TestClient(create_app(settings)) as c:
+        c.headers["Authorization"] = f"Bearer {TOKEN}"
+        f = make_field(c, grid=["." * 60] * 60)
+        job = c.post(f"/api/fields/{f['id']}/plans", json=LONG).json()["job"]
+        done = wait_job(c, job["id"], timeout=30)
+        assert done["state"] == "failed", done
+        assert "more than the 5 MB limit (FIELDANT_JOB_MEMORY_MB)" in done["error"]
+        used = float(done["error"].split("used ")[1].split(" MB")[0])
+        assert used > 5
+        assert c.get(f"/api/plans/{job['plan_id']}").json()["results"] in (None, [])

@@ -1,19 +1,19 @@
 """Alembic is the only way the schema changes: head must equal the models."""
 
-from pathlib import Path
-
 from alembic.autogenerate import compare_metadata
 from alembic.migration import MigrationContext
 from sqlalchemy import create_engine, inspect
 
 from app.db import Base
 from app.migrate import downgrade_to_base, upgrade_to_head
+from tests import pg
 
 
-def test_upgrade_head_matches_the_models_and_downgrade_empties(tmp_path: Path) -> None:
-    url = f"sqlite:///{tmp_path / 'fresh.db'}"
+def test_upgrade_head_matches_the_models_and_downgrade_empties(database_url: str) -> None:
+    url = database_url
     upgrade_to_head(url)
     engine = create_engine(url)
+    assert engine.dialect.name == ("postgresql" if pg.WANTED == "postgres" else "sqlite")
     with engine.connect() as conn:
         diff = compare_metadata(
             MigrationContext.configure(conn, opts={"compare_type": True}), Base.metadata
