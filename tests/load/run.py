@@ -1,0 +1,322 @@
+"""Load on a real `fieldant serve`: farm-office traffic from locust, plans and followers.
+
+Not a test: the measurement behind issue 9's numbers (``tests/e2e/test_load.py`` runs a
+short one and checks nothing fails). It starts ``fieldant serve`` on loopback (2 job
+workers, no rover), seeds the bundled farm with a finished plan, then measures two phases
+of ``--seconds`` each with locust (``tests/load/locustfile.py``):
+
+* ``quiet``: ``--readers`` dashboards, one read a second each, nothing else running;
+* ``busy``: the same, and ``--uploaders`` sensors uploading a CSV of 200 readings every
+  5 s, two plans running (one per job worker) and ``--followers`` clients following
+  their event streams.
+
+It prints one row per phase and kind of request (count, failures, throughput, p50, p95,
+p99, max; ``probe`` is one more client's heaviest reads timed here, see `Probe`), the
+followers' events and errors, and checks that every reading a 201 said was stored is in
+the database::
+
+    python -m tests.load.run                 # 50 readers, 20 uploaders, 20 followers, 60 s
+    python -m tests.load.run --seconds 10 --readers 10 --uploaders 4 --followers 4
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import itertools
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from pathlib import Path
+from typing import Any
+
+import httpx
+
+from planner import load_map
+from tests.e2e.conftest import ROOT, Server, free_port
+
+LOCUSTFILE = Path(__file__).with_name("locustfile.py")
+FARM = load_map(ROOT / "planner" / "maps" / "farm.txt")
+ENDS = {"start": list(FARM.start or (0, 0)), "target": list(FARM.target or (0, 0))}
+# A plan that keeps one job worker busy for well over a minute on the farm.
+LONG_PLAN = {**ENDS, "rounds": 5, "colony": {"ants": 500, "iterations": 1000}}
+
+
+class Followers:
+    """Clients following jobs' event streams to their end, counting events and errors."""
+
+    def __init__(self, url: str, jobs: list[int], n: int) -> None:
+        self.url, self.jobs = url, jobs
+        self.events = self.errors = 0
+        self.lock = threading.Lock()
+        self.stop = threading.Event()
+        self.threads = [
+            threading.Thread(target=self._run, args=(jobs[k % len(jobs)],), daemon=True)
+            for k in range(n)
+        ]
+
+    def _run(self, job: int) -> None:
+        try:
+            with httpx.Client(base_url=self.url, timeout=30) as c:
+                with c.stream("GET", f"/api/jobs/{job}/events") as r:
+                    if r.status_code != 200:
+                        raise RuntimeError(r.status_code)
+                    for line in r.iter_lines():
+                        if line.startswith("event:"):
+                            with self.lock:
+                                self.events += 1
+                        if self.stop.is_set():
+                            return
+        except (httpx.HTTPError, RuntimeError):
+            with self.lock:
+                self.errors += 1
+
+    def __enter__(self) -> Followers:
+        for t in self.threads:
+            t.start()
+        return self
+
+    def __exit__(self, *_: object) -> None:
+        self.stop.set()
+        for t in self.threads:
+            t.join(timeout=40)
+
+
+class Probe:
+    """One more client reading the dashboard's heaviest reads in turn every 0.1 s, timed
+    in this process: locust's own times on these 2-core machines carry tens of
+    milliseconds of its own scheduling (5 users: 20-50 ms where this probe saw 5 ms)."""
+
+    def __init__(self, url: str, paths: list[str]) -> None:
+        self.url, self.paths = url, paths
+        self.times: list[float] = []
+        self.failed = 0
+        self.stop = threading.Event()
+        self.thread = threading.Thread(target=self._run, daemon=True)
+
+    def _run(self) -> None:
+        with httpx.Client(base_url=self.url, timeout=30) as c:
+            for path in itertools.cycle(self.paths):
+                if self.stop.wait(0.1):
+                    return
+                began = time.perf_counter()
+                try:
+                    ok = c.get(path).status_code == 200
+                except httpx.HTTPError:
+                    ok = False
+                self.times.append(time.perf_counter() - began)
+                self.failed += not ok
+
+    def row(self, phase: str, seconds: int) -> dict[str, Any]:
+        t = sorted(self.times) or [0.0]
+
+        def q(f: float) -> float:
+            return round(t[min(int(f * len(t)), len(t) - 1)] * 1000, 1)
+
+        return {
+            "phase": phase,
+            "request": "probe",
+            "count": len(self.times),
+            "failed": self.failed,
+            "per_s": round(len(self.times) / seconds, 1),
+            "p50_ms": q(0.5),
+            "p95_ms": q(0.95),
+            "p99_ms": q(0.99),
+            "max_ms": round(t[-1] * 1000),
+        }
+
+    def __enter__(self) -> Probe:
+        self.thread.start()
+        return self
+
+    def __exit__(self, *_: object) -> None:
+        self.stop.set()
+        self.thread.join(timeout=40)
+
+
+def locust(server: Server, env: dict[str, str], users: int, seconds: int, out: Path) -> None:
+    prefix = out / "locust"
+    subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "locust",
+            "-f",
+            str(LOCUSTFILE),
+            "--headless",
+            "--only-summary",
+            "-u",
+            str(users),
+            "-r",
+            str(users),
+            "-t",
+            f"{seconds}s",
+            "--host",
+            server.url,
+            "--csv",
+            str(prefix),
+            "--exit-code-on-error",
+            "0",
+        ],
+        cwd=ROOT,
+        env={**os.environ, **env},
+        check=True,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+
+
+def rows(out: Path, seconds: int) -> list[dict[str, Any]]:
+    with (out / "locust_stats.csv").open() as f:
+        stats = [r for r in csv.DictReader(f) if r["Name"] in ("read", "upload")]
+    return [
+        {
+            "request": r["Name"],
+            "count": int(r["Request Count"]),
+            "failed": int(r["Failure Count"]),
+            "per_s": round(int(r["Request Count"]) / seconds, 1),
+            "p50_ms": float(r["50%"]),
+            "p95_ms": float(r["95%"]),
+            "p99_ms": float(r["99%"]),
+            "max_ms": round(float(r["Max Response Time"])),
+        }
+        for r in stats
+    ]
+
+
+def seed(api: httpx.Client) -> tuple[dict[str, Any], dict[str, Any]]:
+    farm = (ROOT / "planner" / "maps" / "farm.txt").read_text().splitlines()
+    field = api.post(
+        "/api/fields", json={"name": "load", "grid": farm, "lat": 20.0586, "lon": 110.3238}
+    ).json()
+    plan = api.post(f"/api/fields/{field['id']}/plans", json={**ENDS, "rounds": 2}).json()
+    deadline = time.monotonic() + 300
+    while api.get(f"/api/jobs/{plan['job']['id']}").json()["state"] != "done":
+        if time.monotonic() > deadline:
+            raise SystemExit("the seed plan did not finish in 300 s")
+        time.sleep(0.5)
+    return field, plan
+
+
+def measure(seconds: int, readers: int, uploaders: int, followers: int) -> list[dict[str, Any]]:
+    out: list[dict[str, Any]] = []
+    with tempfile.TemporaryDirectory(prefix="fieldant-load-") as tmp:
+        work = Path(tmp)
+        server = Server(work / "data", free_port(), FIELDANT_WORKERS="2", FIELDANT_ROVER_URL="")
+        server.start()
+        try:
+            with server.client() as api:
+                field, plan = seed(api)
+                token = (server.data_dir / "api-token").read_text().strip()
+                env = {
+                    "FIELDANT_LOAD_FIELD": str(field["id"]),
+                    "FIELDANT_LOAD_PLAN": str(plan["id"]),
+                    "FIELDANT_LOAD_TOKEN": token,
+                    "FIELDANT_LOAD_LAT": str(field["lat"]),
+                    "FIELDANT_LOAD_LON": str(field["lon"]),
+                }
+                heavy = [
+                    f"/api/plans/{plan['id']}",
+                    f"/api/fields/{field['id']}/plans",
+                    f"/api/fields/{field['id']}/readings/latest",
+                    "/api/fields",
+                ]
+                quiet = work / "quiet"
+                quiet.mkdir()
+                with Probe(server.url, heavy) as probe:
+                    locust(
+                        server,
+                        {
+                            **env,
+                            "FIELDANT_LOAD_READERS": str(readers),
+                            "FIELDANT_LOAD_UPLOADERS": "0",
+                        },
+                        readers,
+                        seconds,
+                        quiet,
+                    )
+                out += [{"phase": "quiet", **r} for r in rows(quiet, seconds)]
+                out.append(probe.row("quiet", seconds))
+                before = api.get(f"/api/fields/{field['id']}/readings?limit=1").json()["total"]
+                jobs = [
+                    api.post(f"/api/fields/{field['id']}/plans", json=LONG_PLAN).json()["job"]["id"]
+                    for _ in range(2)
+                ]
+                busy = work / "busy"
+                busy.mkdir()
+                with (
+                    Followers(server.url, jobs, followers) as crowd,
+                    Probe(server.url, heavy) as probe,
+                ):
+                    locust(
+                        server,
+                        {
+                            **env,
+                            "FIELDANT_LOAD_READERS": str(readers),
+                            "FIELDANT_LOAD_UPLOADERS": str(uploaders),
+                        },
+                        readers + uploaders,
+                        seconds,
+                        busy,
+                    )
+                states = [api.get(f"/api/jobs/{j}").json()["state"] for j in jobs]
+                for j in jobs:
+                    api.post(f"/api/jobs/{j}/cancel")
+                busy_rows = rows(busy, seconds)
+                after = api.get(f"/api/fields/{field['id']}/readings?limit=1").json()["total"]
+                uploads = [r for r in busy_rows if r["request"] == "upload"]
+                uploaded = sum(r["count"] - r["failed"] for r in uploads)
+                out += [{"phase": "busy", **r} for r in busy_rows]
+                out.append(probe.row("busy", seconds))
+                out.append(
+                    {
+                        "phase": "busy",
+                        "request": "follow",
+                        "count": followers,
+                        "failed": crowd.errors,
+                        "events": crowd.events,
+                        "jobs_running_at_end": states.count("running"),
+                        "readings_stored": after - before,
+                        "readings_acknowledged": uploaded * 200,
+                    }
+                )
+        finally:
+            server.stop()
+    return out
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--seconds", type=int, default=60)
+    parser.add_argument("--readers", type=int, default=50)
+    parser.add_argument("--uploaders", type=int, default=20)
+    parser.add_argument("--followers", type=int, default=20)
+    parser.add_argument("--json", action="store_true", help="print JSON rows")
+    args = parser.parse_args()
+    result = measure(args.seconds, args.readers, args.uploaders, args.followers)
+    if args.json:
+        print(json.dumps(result))
+        return
+    print("| phase | request | count | failed | per s | p50 ms | p95 ms | p99 ms | max ms |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    for r in result:
+        if r["request"] == "follow":
+            continue
+        print(
+            f"| {r['phase']} | {r['request']} | {r['count']} | {r['failed']} | {r['per_s']} "
+            f"| {r['p50_ms']:g} | {r['p95_ms']:g} | {r['p99_ms']:g} | {r['max_ms']} |"
+        )
+    follow = result[-1]
+    print(
+        f"followers: {follow['count']}, {follow['events']} events, {follow['failed']} errors; "
+        f"jobs still running at the end: {follow['jobs_running_at_end']} of 2; readings "
+        f"stored {follow['readings_stored']} of {follow['readings_acknowledged']} acknowledged"
+    )
+
+
+if __name__ == "__main__":
+    main()
