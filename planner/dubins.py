@@ -108,7 +108,16 @@ class Curve:
         for k in range(1, len(pts)):
             if np.hypot(*(pts[k] - pts[keep[-1]])) > 1e-6:
                 keep.append(k)
-        return pts[keep]
+        pts = pts[keep]
+        # Where an arc meets a straight the polyline runs straight on: no corner there.
+        # (A waypoint just past a corner is one PX4 may miss: cutting the corner inside
+        # its acceptance radius, it passes such a point wide.)
+        legs: NDArray[np.float64] = np.diff(pts, axis=0)
+        before, after = legs[:-1], legs[1:]
+        cross = before[:, 0] * after[:, 1] - before[:, 1] * after[:, 0]
+        size = np.hypot(before[:, 0], before[:, 1]) * np.hypot(after[:, 0], after[:, 1])
+        corner = (np.abs(cross) > 1e-6 * size) | ((before * after).sum(axis=1) < 0)
+        return np.vstack([pts[:1], pts[1:-1][corner], pts[-1:]]) if len(pts) > 2 else pts
 
     def at(self, distance: float) -> Pose:
         """The pose ``distance`` metres along the curve."""

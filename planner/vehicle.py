@@ -7,7 +7,10 @@ The model follows PX4's rover code (``rover_ackermann``: auto mode, position con
   turn it starts: ``gain * (wheel_base / sin(max_steer)) / tan(theta / 2)`` clamped to
   ``[nav_acc_rad, acc_rad_max]``, where ``theta`` is the angle between the incoming and the
   outgoing leg (pi on a straight line). So PX4 cuts corners, and at a reversal it accepts a
-  waypoint ``acc_rad_max`` (3 m) early.
+  waypoint ``acc_rad_max`` (3 m) early. The navigator checks the next waypoint against
+  the radius of the one just reached (the controller sends the new radius a moment
+  later), so every following waypoint inside that radius is passed at once too (SITL:
+  four waypoints of a start loop inside a 2.8 m radius).
 * **Pure pursuit.** The rover steers at the point of the current leg one lookahead
   distance away (``clamp(gain * speed, min, max)``, 1 m at cruise speed), or straight at
   the waypoint when it is nearer than that or already passed.
@@ -272,6 +275,7 @@ def drive(
     current, start, hold_left, held_at, t = 0, pos, 0.0, -1, 0.0
     resume_here = False
     completed = False
+    carried = 0.0  # the radius PX4's navigator still holds from the waypoint just reached
     while t <= max_seconds:
         samples.append(
             (
@@ -289,13 +293,16 @@ def drive(
         wp = (float(wps[current, 0]), float(wps[current, 1]))
         nxt = None if ends else (float(wps[current + 1, 0]), float(wps[current + 1, 1]))
         dist = math.hypot(wp[0] - s.north, wp[1] - s.east)
-        if hold_left <= 0 and reached[current] < 0 and dist <= acceptance_radius(v, start, wp, nxt):
+        radius = max(acceptance_radius(v, start, wp, nxt), carried)
+        carried = 0.0
+        if hold_left <= 0 and reached[current] < 0 and dist <= radius:
             reached[current] = len(samples) - 1
             hold_left, held_at = holds.get(current, 0.0), current
             resume_here = hold_left > 0
             samples[-1] = (*samples[-1][:5], current, hold_left > 0)
             if not last:
                 start, current = wp, current + 1
+                carried = 0.0 if resume_here else radius
                 continue
         if resume_here and hold_left <= 0:  # the next part begins where the rover stands
             start, resume_here = (s.north, s.east), False

@@ -9,6 +9,8 @@ circle back), so the route is cut into parts that end at its stops. Each part ho
 * DO_CHANGE_SPEED to the cruise speed (a PX4 rover cannot start much slower);
 * a NAV_WAYPOINT (frame 6) per route point, and before each leg whose pump flow differs
   a DO_SET_ACTUATOR (frame 2) with the flow as the actuator value (``off`` .. ``on``);
+  the first waypoint is not where the rover stands but `LEAD_IN_M` ahead of it on the
+  first leg (`set_off_from`);
 * after its last waypoint, the pump as the stop wants it (full flow to spray standing,
   off to refill), or off at the end of the route.
 
@@ -20,7 +22,7 @@ The ground station waits out each stop and then uploads and starts the next part
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -40,6 +42,8 @@ from planner.route import Route, plan_route
 from planner.vehicle import Vehicle
 
 NAN = math.nan
+LEAD_IN_M = 0.4
+_M_PER_DEG = 111_320.0
 
 
 @dataclass(frozen=True)
@@ -85,6 +89,11 @@ class BuiltMission:
             for k, it in enumerate(flat)
         ]
 
+    def starting_at(self, lat: float, lon: float) -> BuiltMission:
+        """The mission with its first part setting off from where the rover stands."""
+        first = set_off_from(self.parts[0], lat, lon)
+        return replace(self, parts=[first, *self.parts[1:]])
+
     @property
     def waypoints(self) -> int:
         return sum(1 for it in self.items if it.command == NAV_WAYPOINT)
@@ -101,6 +110,36 @@ class BuiltMission:
 
 class MissionError(ValueError):
     """The round cannot become a valid mission; the message says why."""
+
+
+def set_off_from(part: list[MissionItemSpec], lat: float, lon: float) -> list[MissionItemSpec]:
+    """The part with its first waypoint `LEAD_IN_M` from ``lat, lon`` towards its second.
+
+    PX4 takes the leg into a mission's first waypoint from where the rover stands and
+    accepts a waypoint inside a radius that grows as the turn it starts gets sharper
+    (`planner.vehicle.acceptance_radius`); its navigator checks the next waypoint against
+    the radius of the one just reached until the rover's controller has sent the new one.
+    A first waypoint on the rover makes that turn noise: in SITL it was accepted 2.8 m
+    wide, and with it every waypoint within 2.8 m of the start, which cut the test
+    field's start loop and sent the rover off the field (1 run in 6). A point on the
+    first leg, inside NAV_ACC_RAD of the rover, is reached at once as a straight-on
+    waypoint (0.5 m), and the first leg runs from it.
+    """
+    k = next((i for i, it in enumerate(part) if it.command == NAV_WAYPOINT), None)
+    if k is None:
+        return part
+    toward = next((it for it in part[k + 1 :] if it.command == NAV_WAYPOINT), None)
+    north = east = 0.0
+    if toward is not None:
+        east_per_deg = _M_PER_DEG * math.cos(math.radians(lat))
+        dn = (toward.x / 1e7 - lat) * _M_PER_DEG
+        de = (toward.y / 1e7 - lon) * east_per_deg
+        leg = math.hypot(dn, de)
+        if leg > 1e-6:
+            ahead = min(LEAD_IN_M, leg / 2) / leg
+            north, east = dn * ahead / _M_PER_DEG, de * ahead / east_per_deg
+    first = replace(part[k], x=round((lat + north) * 1e7), y=round((lon + east) * 1e7))
+    return [*part[:k], first, *part[k + 1 :]]
 
 
 def irrigation_of(result: dict[str, Any]) -> IrrigationPlan:
@@ -214,10 +253,11 @@ def _part(
     held = float(route.hold[end]) > 0
     standing = settings.pump_value(float(route.hold_flow[end])) if held else off
     do(DO_SET_ACTUATOR, (standing, NAN, NAN, NAN))
-    return [
+    items = [
         MissionItemSpec(seq, frame, command, int(seq == 0), 1, *params, x, y, z)
         for seq, (command, frame, params, x, y, z) in enumerate(raw)
     ]
+    return set_off_from(items, float(lat[begin]), float(lon[begin]))
 
 
 def waypoints(items: list[MissionItemSpec]) -> list[MissionItemSpec]:

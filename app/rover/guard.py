@@ -16,6 +16,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 from numpy.typing import NDArray
 
+from app.rover.builder import set_off_from
 from app.rover.protocol import (
     DO_CHANGE_SPEED,
     DO_SET_ACTUATOR,
@@ -73,6 +74,31 @@ def distance_to_route(lat: float, lon: float, items: list[MissionItemSpec]) -> f
     return float(np.hypot(nearest[:, 0], nearest[:, 1]).min())
 
 
+def past_waypoint(items: list[MissionItemSpec], seq: int, lat: float, lon: float) -> float | None:
+    """How far (metres) ``lat, lon`` lies beyond waypoint ``seq`` along the leg into it.
+
+    None when item ``seq`` is not a waypoint with a leg into it and one out of it (the
+    last waypoint of a part is a stop PX4 brakes onto: it is never passed).
+
+    PX4 (the SITL build, PX4 main of August 2025) accepts a waypoint only inside its
+    acceptance radius; a rover that passes one wider (it cut the corner before, or set
+    off facing away) circles back to it, or, once more than the pure-pursuit lookahead
+    beyond it, follows the leg's extension for good. ArduPilot and later PX4 take a
+    waypoint as passed once the rover crosses the line through it square to the leg;
+    the link does that for PX4 (`RoverLink._move_on`)."""
+    nav = [k for k, it in enumerate(items) if it.command == NAV_WAYPOINT]
+    if seq not in nav or nav.index(seq) in (0, len(nav) - 1):
+        return None
+    prev, wp = items[nav[nav.index(seq) - 1]], items[seq]
+    east_per_deg = _M_PER_DEG * math.cos(math.radians(lat))
+    leg = ((wp.x - prev.x) / 1e7 * _M_PER_DEG, (wp.y - prev.y) / 1e7 * east_per_deg)
+    length = math.hypot(*leg)
+    if length < 1e-6:
+        return None
+    here = ((lat - wp.x / 1e7) * _M_PER_DEG, (lon - wp.y / 1e7) * east_per_deg)
+    return (here[0] * leg[0] + here[1] * leg[1]) / length
+
+
 def rest_of_part(
     items: list[MissionItemSpec],
     seq: int,
@@ -82,8 +108,9 @@ def rest_of_part(
     turn_radius: float = 1.5,
     keep_out: KeepOut | None = None,
 ) -> list[MissionItemSpec]:
-    """The part from item ``seq`` (where the vehicle was heading) on, starting at a
-    waypoint where the rover stands, with the speed and pump settings then in force.
+    """The part from item ``seq`` (where the vehicle was heading) on, setting off from
+    where the rover stands (`set_off_from`), with the speed and pump settings then in
+    force.
 
     With the rover's heading, a turn comes first: the tangent polygon of the Dubins curve
     from the rover's pose onto the leg of the waypoint it missed, pump off (the rover
@@ -109,7 +136,8 @@ def rest_of_part(
         head += [off, *turn]
     if pump is not None:
         head.append(pump)
-    return [replace(it, seq=k, current=int(k == 0)) for k, it in enumerate([*head, *items[start:]])]
+    rest = [replace(it, seq=k, current=int(k == 0)) for k, it in enumerate([*head, *items[start:]])]
+    return set_off_from(rest, lat, lon)
 
 
 def _turn_onto(

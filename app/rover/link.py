@@ -30,7 +30,8 @@ from dataclasses import dataclass, replace
 from typing import Any, TypeVar
 
 from app.errors import Conflict, RoverUnavailable
-from app.rover.guard import KeepOut, distance_to_route, rest_of_part
+from app.rover.builder import set_off_from
+from app.rover.guard import KeepOut, distance_to_route, past_waypoint, rest_of_part
 from app.rover.protocol import (
     MISSION_RESULTS,
     NAV_WAYPOINT,
@@ -63,6 +64,10 @@ VEHICLE_PARAMS = {
     "lookahead_max": "PP_LOOKAHD_MAX",
     "yaw_p": "RO_YAW_P",
 }
+# Metres beyond a waypoint, along the leg into it, at which the link takes it as passed.
+PASSED_M = 0.3
+# Metres a rover in a stop may coast from PX4's hold point before the point is moved to it.
+RECENTRE_M = 0.25
 # Streams PX4 sends on its API link that FieldAnt does not read: (message id, Hz).
 SLOWER_STREAMS = ((30, 2), (31, 1), (32, 1), (83, 1), (85, 1), (105, 1), (331, 1), (132, 1))
 
@@ -143,6 +148,9 @@ class RoverLink:
         self._hold_task: asyncio.Task[None] | None = None
         self._finishing = False
         self._on_vehicle: list[MissionItemSpec] = []  # the part the vehicle holds
+        self._uploads = 0  # parts transferred so far: which one the vehicle holds
+        self._altitude = 0.0  # metres above sea level, for commands that need one
+        self._move_task: asyncio.Task[None] | None = None
 
     # -- thread and loop ------------------------------------------------------------
     def start(self) -> None:
@@ -314,10 +322,13 @@ class RoverLink:
             if not real_position(lat, lon):
                 continue
             self._set(lat=lat, lon=lon)
+            if math.isfinite(pos.absolute_altitude_m):
+                self._altitude = pos.absolute_altitude_m
             rec = self.recording
             if rec is not None:
                 rec.pending.append(Sample(time.time(), lat, lon, self._get("pump") or 0.0))
                 self._guard(rec, lat, lon)
+                self._move_on(rec, lat, lon)
 
     @property
     def _keep_out(self) -> KeepOut | None:
@@ -335,6 +346,38 @@ class RoverLink:
         if off > self.off_route_m or deep > self.keep_out_m:
             rec.recovering = True
             self._hold_task = self._loop.create_task(self._recover(rec, off, deep))
+
+    def _move_on(self, rec: Recording, lat: float, lon: float) -> None:
+        """Take a waypoint the rover passed wide of as reached: PX4 is told to go on to
+        the item after it (`app.rover.guard.past_waypoint` says why)."""
+        if rec.recovering or rec.advancing or self._finishing or not self._on_vehicle:
+            return
+        if self._current.get("state") != 3 or self._get("mode") != "MISSION":
+            return
+        seq = self._current.get("seq", 0)
+        if (self._uploads, seq) == rec.moved_on:
+            return
+        beyond = past_waypoint(self._on_vehicle, seq, lat, lon)
+        if beyond is None or beyond < PASSED_M:
+            return
+        rec.moved_on = (self._uploads, seq)
+        log.info(
+            "rover passed item %d of part %d outside PX4's acceptance radius: going on",
+            seq,
+            rec.part + 1,
+        )
+        self._move_task = self._loop.create_task(self._set_current(seq + 1, self._uploads))
+
+    async def _set_current(self, seq: int, upload: int) -> None:
+        from mavsdk.plugins.mission_raw import MissionRawError
+
+        # PX4 may have reached it after all, or the part been replaced, meanwhile.
+        if self._uploads != upload or self._current.get("seq") != seq - 1:
+            return
+        try:
+            await self.mission.set_current_mission_item(seq)
+        except MissionRawError as exc:
+            log.warning("could not move the rover on to item %d: %s", seq, exc)
 
     async def _recover(self, rec: Recording, off: float, deep: float) -> None:
         from mavsdk.plugins.mission_raw import MissionRawError
@@ -612,6 +655,7 @@ class RoverLink:
             raise Conflict(f"read-back mismatch: {difference}")
         await self._await_accepted(len(items), began)
         self._on_vehicle = items
+        self._uploads += 1
         return UploadReport(len(items), seconds)
 
     async def _await_accepted(self, count: int, began: float) -> None:
@@ -769,13 +813,16 @@ class RoverLink:
             rec.advancing = False
 
     async def _stop_creeping(self, watch: _HoldWatch, active: ActiveMission) -> None:
-        """Disarm a rover that moves during a stop: PX4's rover in HOLD drives back to its
-        hold point when it braked past it, and at a refill point beside the pond that
-        loop went 5 m into the water. Disarmed, the motors stop at once (the pump too);
-        the next part arms it again."""
+        """Keep a rover still during a stop. PX4's rover in HOLD drives back to its hold
+        point when it coasted past it, in a loop (once 5 m into the pond from a refill
+        point): the hold point follows a coasting rover (`_hold_here`), and a rover that
+        moves anyway is disarmed, motors and pump off at once; the next part arms it."""
         lat, lon = self._get("lat"), self._get("lon")
         if watch.disarmed or lat is None or lon is None or not self._get("armed"):
             return
+        if watch.off_hold_m(lat, lon) > RECENTRE_M and time.monotonic() - watch.moved_at > 0.2:
+            watch.held_at, watch.moved_at = (lat, lon), time.monotonic()
+            self._move_task = self._loop.create_task(self._hold_here(lat, lon))
         drift = watch.drift_m(lat, lon)
         deep = active.keep_out.depth(lat, lon) if active.keep_out is not None else 0.0
         if drift <= self.hold_drift_m and deep <= self.keep_out_m:
@@ -794,8 +841,21 @@ class RoverLink:
         except ActionError as exc:
             log.warning("could not disarm the creeping rover: %s", exc)
 
+    async def _hold_here(self, lat: float, lon: float) -> None:
+        """Move PX4's hold point to where the rover coasted: held more than NAV_ACC_RAD
+        (0.5 m) from it, PX4's rover drives back, which an Ackermann rover does in a loop
+        at cruise speed (SITL: coasting 0.5 m at 0.6 m/s with the throttle at 0, then a
+        circle at 1.4 m/s). DO_REPOSITION to where it stands keeps it within the radius."""
+        from mavsdk.plugins.action import ActionError
+
+        log.info("rover coasting at a stop: its hold point moved to where it stands")
+        try:
+            await self.action.goto_location(lat, lon, self._altitude, math.nan)
+        except ActionError as exc:
+            log.warning("could not move the hold point to the coasting rover: %s", exc)
+
     def _from_here(self, part: list[MissionItemSpec]) -> list[MissionItemSpec]:
-        """The part with its first waypoint moved to where the rover stands.
+        """The part setting off from where the rover stands (`set_off_from`).
 
         A rover that braked a little past the stop would otherwise turn round to reach
         the planned point first: a PX4 rover circles back to a waypoint it overshot.
@@ -803,9 +863,7 @@ class RoverLink:
         lat, lon = self._get("lat"), self._get("lon")
         if lat is None or lon is None:
             return part
-        k = next(i for i, it in enumerate(part) if it.command == NAV_WAYPOINT)
-        here = replace(part[k], x=round(lat * 1e7), y=round(lon * 1e7))
-        return [*part[:k], here, *part[k + 1 :]]
+        return set_off_from(part, lat, lon)
 
     async def _finish(self, status: str, reason: str | None, *, disarm: bool = True) -> None:
         """Close the recording: pump off and disarm, store the cruise, then say so.
@@ -891,7 +949,7 @@ class RoverLink:
 
 def _same_part(planned: list[MissionItemSpec], got: list[MissionItemSpec]) -> bool:
     """Whether the vehicle holds this part (its first waypoint may have been moved to
-    where the rover stood, see `RoverLink._from_here`)."""
+    set off from where the rover stood, see `RoverLink._from_here`)."""
     if len(planned) != len(got):
         return False
     k = next((i for i, it in enumerate(planned) if it.command == NAV_WAYPOINT), None)
@@ -902,13 +960,23 @@ def _same_part(planned: list[MissionItemSpec], got: list[MissionItemSpec]) -> bo
 
 @dataclass
 class _HoldWatch:
-    """Where the rover stood when a stop began, and whether it was disarmed since."""
+    """Where the rover stood when a stop began, where PX4 holds it now, and whether it
+    was disarmed since."""
 
     lat: float | None
     lon: float | None
     disarmed: bool = False
+    held_at: tuple[float, float] | None = None
+    moved_at: float = 0.0
+
+    def __post_init__(self) -> None:
+        if self.lat is not None and self.lon is not None:
+            self.held_at = (self.lat, self.lon)
 
     def drift_m(self, lat: float, lon: float) -> float:
         if self.lat is None or self.lon is None:
             return 0.0
         return distance_m((self.lat, self.lon), (lat, lon))
+
+    def off_hold_m(self, lat: float, lon: float) -> float:
+        return distance_m(self.held_at, (lat, lon)) if self.held_at is not None else 0.0

@@ -96,6 +96,8 @@ class Recording:
     total: int = 0
     recoveries: int = 0
     recovering: bool = False
+    #: the last waypoint the link took as passed (`RoverLink._move_on`): (upload, seq)
+    moved_on: tuple[int, int] | None = None
 
 
 def real_position(lat: float, lon: float) -> bool:

@@ -127,7 +127,10 @@ async def upload(
     plan, built = await _build(
         factory=factory, settings=settings, link=link, plan_id=plan_id, number=number, cpu=cpu
     )
-    missions.check_start(built, link.snapshot(), settings.max_first_waypoint_m)
+    rover = link.snapshot()
+    missions.check_start(built, rover, settings.max_first_waypoint_m)
+    if rover.get("lat") is not None and rover.get("lon") is not None:
+        built = built.starting_at(rover["lat"], rover["lon"])
     report = await link.call(link.upload(built.parts[0]))
 
     def record() -> tuple[Mission, ActiveMission]:

@@ -40,3 +40,18 @@ def test_a_u_turn_is_half_a_circle_and_a_straight() -> None:
 def test_straight_ahead_is_a_straight_line() -> None:
     curve = shortest((0.0, 0.0, 0.0), (4.0, 0.0, 0.0), radius=1.0)
     assert curve.length == pytest.approx(4.0)
+
+
+@settings(max_examples=200, deadline=None)
+@given(coord, coord, angle, st.floats(0.5, 2.0))
+def test_the_polygon_has_a_waypoint_only_where_the_rover_turns(n1, e1, h1, radius) -> None:  # type: ignore[no-untyped-def]
+    # Every interior point is a corner of at most 60 degrees: none where an arc meets a
+    # straight (a waypoint just past a corner is one PX4 passes wide, SITL).
+    for curve in words((0.0, 0.0, 0.0), (n1, e1, h1), radius):
+        pts = curve.polygon()
+        assert np.allclose(pts[0], [0, 0]) and np.allclose(pts[-1], [n1, e1], atol=1e-6)
+        seg = np.diff(pts, axis=0)
+        heading = np.arctan2(seg[:, 1], seg[:, 0])
+        turn = np.abs((np.diff(heading) + math.pi) % (2 * math.pi) - math.pi)
+        assert (turn > 1e-6).all()
+        assert (turn <= math.pi / 3 + 1e-6).all()

@@ -65,3 +65,16 @@ def test_a_cruise_speed_it_cannot_start_from_is_refused() -> None:
         Vehicle(wheel_base=-1.0)
     with pytest.raises(ParameterError, match="at least one waypoint"):
         drive(np.empty((0, 2)), heading=0.0)
+
+
+def test_waypoints_inside_the_radius_of_the_one_just_reached_are_passed_with_it() -> None:
+    # The turn at (5, 0) is sharp (45 degrees between its legs): a 3 m radius, reached
+    # from (2, 0). PX4's navigator checks (4, 1) against that radius before the rover's
+    # controller has sent the one of (4, 1): 2.2 m away, it is passed in the same moment.
+    track = drive(np.array([[0.0, 0.0], [5.0, 0.0], [4.0, 1.0], [4.0, 6.0]]), heading=0.0)
+    v = Vehicle()
+    assert acceptance_radius(v, (0, 0), (5, 0), (4, 1)) == v.acc_rad_max
+    first, second = track.reached[1], track.reached[2]
+    assert first >= 0 and track.t[second] == track.t[first]
+    assert track.north[first] == pytest.approx(2.0, abs=0.1)
+    assert track.completed

@@ -7,10 +7,12 @@ import pytest
 
 from app.report import round_to_dict
 from app.rover.builder import (
+    LEAD_IN_M,
     MissionError,
     MissionSettings,
     build_mission,
     irrigation_of,
+    set_off_from,
     waypoints,
 )
 from app.rover.protocol import (
@@ -20,11 +22,12 @@ from app.rover.protocol import (
     NAV_DELAY,
     NAV_WAYPOINT,
     checksum,
+    distance_m,
     first_difference,
 )
 from planner import GeoReference, IrrigationParams, PlanParams, parse_text, plan
 from planner.colony import ColonyParams
-from planner.vehicle import Vehicle
+from planner.vehicle import Vehicle, acceptance_radius
 
 GEO = GeoReference(20.0, 110.0, 1.0)
 STRIP = parse_text("\n".join(["~~.........cccccccc...."] * 9))
@@ -76,10 +79,13 @@ def test_the_mission_is_cut_into_parts_that_end_at_the_stops() -> None:
     for k, part in enumerate(built.parts):
         assert [it.seq for it in part] == list(range(len(part)))
         assert part[0].command == DO_CHANGE_SPEED and part[-1].command == DO_SET_ACTUATOR
-        if k:  # each part starts where the previous one stopped
-            prev = [it for it in built.parts[k - 1] if it.command == NAV_WAYPOINT][-1]
-            first = next(it for it in part if it.command == NAV_WAYPOINT)
-            assert (first.x, first.y) == (prev.x, prev.y)
+        if k:  # each part sets off from where the previous one stopped
+            stopped = [it for it in built.parts[k - 1] if it.command == NAV_WAYPOINT][-1]
+            first, second = waypoints(part)[:2]
+            leg = distance_m(stopped.latlon, second.latlon)
+            lead = distance_m(stopped.latlon, first.latlon)
+            assert lead == pytest.approx(min(LEAD_IN_M, leg / 2), abs=0.02)
+            assert distance_m(first.latlon, second.latlon) == pytest.approx(leg - lead, abs=0.02)
     for stop in built.stops:
         # Spraying standing: the part leaves the pump at full flow when it ends.
         assert built.parts[stop.part][-1].param1 == 1.0 and not stop.refill
@@ -103,6 +109,52 @@ def test_the_rover_facing_away_gets_a_turn_first_and_the_forecast_says_so() -> N
     assert behind.waypoints > ahead.waypoints
     assert behind.forecast()["metres"] > ahead.forecast()["metres"] + 2.0
     assert behind.forecast()["incursion_m"] == 0.0
+
+
+def _local(origin: tuple[float, float], point: tuple[float, float]) -> tuple[float, float]:
+    """Metres north and east of ``origin`` (lat, lon)."""
+    east_per_deg = 111_320.0 * math.cos(math.radians(origin[0]))
+    return (point[0] - origin[0]) * 111_320.0, (point[1] - origin[1]) * east_per_deg
+
+
+def _moved(origin: tuple[float, float], north: float, east: float) -> tuple[float, float]:
+    east_per_deg = 111_320.0 * math.cos(math.radians(origin[0]))
+    return origin[0] + north / 111_320.0, origin[1] + east / east_per_deg
+
+
+@pytest.mark.parametrize("heading", [0.0, 90.0])
+def test_the_first_waypoint_is_reached_at_once_as_a_straight_on_one(heading: float) -> None:
+    # PX4 takes the leg into the first waypoint from where the rover stands, and checks
+    # the waypoints after it against its radius until the controller sends the next: a
+    # first waypoint a few centimetres from the rover gets a radius that depends on which
+    # side of it the rover stands (up to 3 m, every waypoint within it cut). Set off
+    # from, it is 0.5 m: only a waypoint that close to the rover is passed with it.
+    result = round_result(STRIP, (4, 4), (4, 21), tank_litres=200.0)
+    built = build_mission(
+        STRIP,
+        GEO,
+        result,
+        MissionSettings(),
+        vehicle=Vehicle(),
+        pump_l_per_s=0.2,
+        heading_deg=heading,
+    )
+    v = Vehicle()
+    lat, lon = GEO.cell_to_latlon(built.route.points[:1, 0], built.route.points[:1, 1])
+    start = (float(lat[0]), float(lon[0]))
+    for dn, de in [(0.0, 0.0), (0.05, 0.0), (0.0, 0.05), (-0.05, 0.03), (0.2, -0.2)]:
+        rover = _moved(start, dn, de)
+        for part in (built.starting_at(*rover).parts[0], set_off_from(built.parts[-1], *rover)):
+            first, second = (_local(rover, it.latlon) for it in waypoints(part)[:2])
+            radius = acceptance_radius(v, (0.0, 0.0), first, second)
+            assert radius == v.nav_acc_rad
+            lead = min(LEAD_IN_M, math.hypot(*second) / 2)
+            assert math.hypot(*first) == pytest.approx(lead, abs=0.02)
+            assert math.hypot(*first) < radius  # reached at once
+    # The planned start as first waypoint, the rover 5 cm ahead of it: a 3 m radius.
+    second = _local(start, waypoints(built.parts[0])[1].latlon)
+    unit = np.array(second) / math.hypot(*second)
+    assert acceptance_radius(v, tuple(0.05 * unit), (0.0, 0.0), second) == v.acc_rad_max
 
 
 def test_a_rover_that_cannot_turn_is_told_so() -> None:

@@ -5,6 +5,7 @@ import math
 import numpy as np
 
 from app.rover import protocol as p
+from app.rover.builder import set_off_from
 from app.rover.sim.executor import Executor
 from planner.vehicle import State, Vehicle
 
@@ -146,3 +147,31 @@ def test_do_set_actuator_sets_the_pump_between_legs() -> None:
         ex.step(0.02, armed=True)
         seen.add((round(ex.state.north), ex.pump))
     assert (2, 0.5) in seen and (6, -1.0) in seen and ex.pump == -1.0
+
+
+LOOP = [(0.6, 0.0), (1.5, 0.9), (1.5, 2.1), (0.6, 3.0), (-2.0, 3.0)]  # north, east
+
+
+def test_a_first_waypoint_on_the_rover_can_cut_the_waypoints_around_it() -> None:
+    # SITL, the test field: the start waypoint 7 cm from the rover was accepted 2.8 m wide
+    # and every waypoint of the start loop within 2.8 m with it. Here it lies 5 cm behind
+    # the rover: the turn it starts looks like a reversal (3 m).
+    items = [item(0, p.DO_CHANGE_SPEED, 1, 1.0), wp(1, -0.05)]
+    items += [wp(2 + k, n, e) for k, (n, e) in enumerate(LOOP)]
+    events = run(executor(items), 2.0)
+    cut = [seq for kind, seq, north, _ in events if kind == "reached" and north < 0.3]
+    assert cut == [1, 2, 3, 4]
+
+
+def test_set_off_from_the_rover_the_loop_is_driven_corner_by_corner() -> None:
+    items = [item(0, p.DO_CHANGE_SPEED, 1, 1.0), wp(1, 0.0)]
+    items += [wp(2 + k, n, e) for k, (n, e) in enumerate(LOOP)]
+    specs = set_off_from([p.MissionItemSpec(**it) for it in items], 0.0, 0.0)
+    ex = executor([it.as_dict() for it in specs])
+    events = run(ex, 20.0)
+    reached = [(seq, north, east) for kind, seq, north, east in events if kind == "reached"]
+    assert [seq for seq, _, _ in reached] == [1, 2, 3, 4, 5, 6]
+    for (seq, north, east), (n, e) in zip(reached[1:], LOOP, strict=True):
+        radius = 1.3 if seq < 6 else 0.55  # the loop's corners, then its last waypoint
+        assert math.hypot(north - n, east - e) < radius, (seq, north, east)
+    assert ex.finished

@@ -7,7 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from app.rover.guard import KeepOut, distance_to_route, rest_of_part
+from app.rover.builder import LEAD_IN_M
+from app.rover.guard import KeepOut, distance_to_route, past_waypoint, rest_of_part
 from app.rover.protocol import (
     DO_CHANGE_SPEED,
     DO_SET_ACTUATOR,
@@ -15,6 +16,7 @@ from app.rover.protocol import (
     FRAME_MISSION,
     NAV_WAYPOINT,
     MissionItemSpec,
+    distance_m,
 )
 from planner import OBSTACLE, FieldGrid, GeoReference, parse_text
 from planner.dubins import words
@@ -72,7 +74,12 @@ def test_the_rest_of_a_part_turns_the_rover_back_onto_the_leg_it_missed() -> Non
     assert [it.seq for it in rest] == list(range(len(rest)))
     assert [it.current for it in rest] == [1] + [0] * (len(rest) - 1)
     assert rest[0].command == DO_CHANGE_SPEED
-    assert (rest[1].x, rest[1].y) == (round(lat * 1e7), round(lon * 1e7))  # from here
+    # From here: the first waypoint is on the way to the next, at the rover's front.
+    first, second = [it.latlon for it in rest if it.command == NAV_WAYPOINT][:2]
+    lead = distance_m((lat, lon), first)
+    assert lead == pytest.approx(min(LEAD_IN_M, distance_m((lat, lon), second) / 2), abs=0.01)
+    straight = distance_m((lat, lon), second)
+    assert lead + distance_m(first, second) == pytest.approx(straight, abs=0.01)
     assert rest[2].command == DO_SET_ACTUATOR and rest[2].param1 == -1.0  # pump off: turning
     turn = [it for it in rest[3:] if it.command == NAV_WAYPOINT][:-2]
     assert len(turn) >= 2  # a loop, not straight back at the missed waypoint
@@ -154,3 +161,14 @@ def test_the_turn_back_keeps_out_of_obstacles_when_another_turn_can() -> None:
     seeing = turn_driven(rest_of_part(PART, 4, lat, lon, heading, keep_out=keep_out))
     assert depth(blind) > 0.0  # the shortest turn cuts into the obstacle
     assert depth(seeing) == 0.0  # the one sent keeps out of it
+
+
+def test_how_far_past_a_waypoint_the_rover_is_along_the_leg_into_it() -> None:
+    # Item 4 (10 m east) is a corner-free waypoint between two legs: 1 m beyond it,
+    # whatever the side; 2 m before it is -2. The first and the last waypoint of a part
+    # are never passed (the start, and a stop PX4 brakes onto).
+    assert past_waypoint(PART, 4, LAT + 0.7 * M_LAT, LON + 11 * M_LON) == pytest.approx(1, abs=0.01)
+    assert past_waypoint(PART, 4, LAT - 2 * M_LAT, LON + 8 * M_LON) == pytest.approx(-2, abs=0.01)
+    assert past_waypoint(PART, 2, LAT, LON + 1 * M_LON) is None
+    assert past_waypoint(PART, 6, LAT, LON + 21 * M_LON) is None
+    assert past_waypoint(PART, 3, LAT, LON + 11 * M_LON) is None  # not a waypoint

@@ -357,6 +357,31 @@ def test_a_rover_that_runs_off_its_route_is_put_back_on_it(stack: dict[str, Any]
     assert "off its route" in log
 
 
+def test_a_waypoint_passed_wide_of_is_taken_as_passed(stack: dict[str, Any]) -> None:
+    """As PX4's rover did in SITL: it passes a waypoint outside its acceptance radius and
+    follows that leg's extension. The link takes the waypoint as passed once the rover is
+    beyond it and moves PX4 on to the next item: no detour, no recovery."""
+    api: httpx.Client = stack["api"]
+    field, plan = planned_round(api)
+    seen = len(stack["server"].log.read_text())  # the module's tests share the server
+    with sim_rover(*rover_args(stack["data"], "--miss-after", "3"), speedup=4, port=stack["port"]):
+        wait_for(lambda: connected(api), 20, "the rover link")
+        mission = api.post(f"/api/plans/{plan['id']}/rounds/1/mission").json()
+        assert api.post(f"/api/missions/{mission['id']}/start").status_code == 200
+        done = wait_for(lambda: ended(api, mission["id"]), 120, "the mission to end")
+    assert done["state"] == "complete", done
+    log = stack["server"].log.read_text()[seen:]
+    assert "outside PX4's acceptance radius: going on" in log
+    assert "off its route" not in log
+    cruise = next(
+        c
+        for c in api.get(f"/api/fields/{field['id']}/cruises").json()["items"]
+        if c["extra"]["mission_id"] == mission["id"]
+    )
+    # No detour: it drives about what the forecast says (a runaway adds metres).
+    assert cruise["extra"]["metres"] < 1.1 * mission["forecast"]["metres"] + 1.0
+
+
 def test_a_rover_running_into_keep_out_ground_is_held_at_once(tmp_path: Path) -> None:
     """With the off-route limit out of the way, the field's own ground stops a runaway:
     the rover is held once it is FIELDANT_ROVER_KEEP_OUT_M into water, obstacles or off
@@ -394,6 +419,28 @@ def test_a_rover_running_into_keep_out_ground_is_held_at_once(tmp_path: Path) ->
         assert "into water, obstacles or off the field" in server.log.read_text()
     finally:
         server.stop()
+
+
+def test_a_rover_coasting_at_a_stop_is_held_where_it_rolled_to(stack: dict[str, Any]) -> None:
+    """PX4's SIH rover rolled on 0.5 m after a part ended and then drove back to its hold
+    point in a loop at cruise speed: the link moves the hold point to the coasting rover
+    (DO_REPOSITION), so it never loops and sprays where it stands."""
+    api: httpx.Client = stack["api"]
+    field, plan = planned_round(api)
+    seen = len(stack["server"].log.read_text())
+    # At 2x the sim's clock, a 0.4 m/s coast moves as far between two looks of the link
+    # (10 a second) as PX4's 0.6 m/s in real time.
+    args = rover_args(stack["data"], "--hold-coast", "0.4")
+    with sim_rover(*args, speedup=2, port=stack["port"], log=stack["data"] / "sim-coast.log"):
+        wait_for(lambda: connected(api), 20, "the rover link")
+        mission = api.post(f"/api/plans/{plan['id']}/rounds/1/mission").json()
+        assert mission["part_count"] > 1  # it has stops between parts
+        assert api.post(f"/api/missions/{mission['id']}/start").status_code == 200
+        done = wait_for(lambda: ended(api, mission["id"]), 120, "the mission to end")
+    assert done["state"] == "complete", done
+    log = stack["server"].log.read_text()[seen:]
+    assert "moving during a stop" not in log and "could not move the hold point" not in log
+    assert "hold point moved" in (stack["data"] / "sim-coast.log").read_text()
 
 
 def test_a_rover_creeping_during_a_stop_is_disarmed_and_armed_for_the_next_part(

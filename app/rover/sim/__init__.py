@@ -48,6 +48,18 @@ def main(argv: Sequence[str] | None = None) -> int:
         help="after N waypoints, miss the next and drive straight on (PX4 did; once)",
     )
     parser.add_argument(
+        "--miss-after",
+        type=int,
+        default=0,
+        help="after N waypoints, pass the next without taking it, on along its leg (once)",
+    )
+    parser.add_argument(
+        "--hold-coast",
+        type=float,
+        default=0.0,
+        help="m/s the rover rolls on at when a mission ends, slowing by 0.2 m/s each second",
+    )
+    parser.add_argument(
         "--hold-creep",
         type=float,
         default=0.0,
@@ -78,6 +90,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             args.glitch_every,
             args.runaway_after,
             args.hold_creep,
+            args.miss_after,
+            args.hold_coast,
         ),
         truth=truth,
         sensor=not args.no_sensor,

@@ -56,6 +56,8 @@ class Faults:
     glitch_every: int = 0
     runaway_after: int = 0
     hold_creep: float = 0.0
+    miss_after: int = 0
+    hold_coast: float = 0.0
 
 
 class SimRover:
@@ -83,6 +85,8 @@ class SimRover:
             self._local,
             State(0.0, 0.0, math.radians(heading_deg)),
             runaway_after=self.faults.runaway_after,
+            miss_after=self.faults.miss_after,
+            hold_coast=self.faults.hold_coast,
             hold_creep=self.faults.hold_creep,
         )
         self.armed = False
@@ -125,7 +129,7 @@ class SimRover:
             lambda r, m, _u: self.inbox.put(("mode", (int(r) == 1, m)))
         )
         self.direct.subscribe_message("", lambda m, _u: self.inbox.put(("mavlink", m)))
-        for command in (p.DO_SET_ACTUATOR, 511):
+        for command in (p.DO_SET_ACTUATOR, p.DO_SET_MISSION_CURRENT, p.DO_REPOSITION, 511):
             self.direct.subscribe_command(command, lambda m, _u: self.inbox.put(("command", m)))
         if self.sensor:  # the drought sensor: a companion computer on the rover
             self.sensor_mavsdk = Mavsdk(Configuration.create_manual(1, SENSOR_COMPONENT, True))
@@ -215,6 +219,9 @@ class SimRover:
         elif name == "MISSION_CLEAR_ALL":
             self._clear()
             self._ack(src, 0)
+        elif name == "MISSION_SET_CURRENT":
+            self.ex.set_current(int(f["seq"]))
+            self._report_current()
 
     def _on_command(self, msg: Any) -> None:
         f = json.loads(msg.fields_json)
@@ -222,6 +229,12 @@ class SimRover:
         result = 0
         if command == p.DO_SET_ACTUATOR and f.get("param1") is not None:
             self.ex.pump = float(f["param1"])
+        elif command == p.DO_SET_MISSION_CURRENT:
+            result = 0 if self.ex.set_current(int(f["param1"])) else 4  # 4: failed
+        elif command == p.DO_REPOSITION:  # as COMMAND_INT (MAVSDK) or COMMAND_LONG
+            lat, lon = (f["x"] / 1e7, f["y"] / 1e7) if "x" in f else (f["param5"], f["param6"])
+            self.ex.hold_point = self._local(float(lat), float(lon))
+            log.info("hold point moved to %.7f, %.7f", lat, lon)
         self._send(
             "COMMAND_ACK",
             (msg.system_id, msg.component_id),
@@ -232,6 +245,8 @@ class SimRover:
             target_system=msg.system_id,
             target_component=msg.component_id,
         )
+        if command == p.DO_SET_MISSION_CURRENT:
+            self._report_current()
 
     def _request(self, src: tuple[int, int], seq: int) -> None:
         self._send(

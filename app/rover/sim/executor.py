@@ -5,8 +5,10 @@ Pure Python over `planner.vehicle` (no MAVLink here), so it is testable on its o
 * DO items run at once when the mission reaches them; DO_CHANGE_SPEED sets the cruise
   speed (from a standstill nothing below the vehicle's start speed moves it, as on SIH);
   DO_SET_ACTUATOR sets the pump's actuator value.
-* A NAV_WAYPOINT is reached inside PX4's acceptance radius for the turn it starts; the
-  last one is approached to a stop, and the mission then ends in HOLD.
+* A NAV_WAYPOINT is reached inside PX4's acceptance radius for the turn it starts, and
+  the next one is checked against that radius too, once (PX4's navigator reads the
+  controller's radius before the controller has sent the new one); the last one is
+  approached to a stop, and the mission then ends in HOLD.
 * NAV_DELAY does not stop the rover: it keeps driving at the waypoint it was heading for
   and orbits it until the delay is over (what PX4's rover does).
 * HOLD makes the rover drive back to where HOLD began and stand there (PX4's loiter):
@@ -18,6 +20,14 @@ Pure Python over `planner.vehicle` (no MAVLink here), so it is testable on its o
   the next one and drives straight on for good, as PX4's SIH rover did in SITL when it
   overshot a waypoint outside its acceptance radius (``docs/rover.md``). HOLD or a new
   upload ends it.
+* ``miss_after`` (a fault, once): after that many waypoints reached, the rover passes
+  the next one without taking it and follows the extension of its leg, as PX4's rover
+  (PX4 main of August 2025) does once it is past a waypoint it never came close enough
+  to; setting the current item (MISSION_SET_CURRENT) ends it.
+* ``hold_coast`` (a fault, m/s): a mission ends with the rover rolling on at that speed,
+  throttle 0, slowing by 0.2 m/s each second, from a hold point where it ended; past
+  NAV_ACC_RAD from it, it drives back in a loop, as PX4's SIH rover did (SITL: 0.5 m
+  coasting at 0.6 m/s, then a circle at 1.4 m/s). DO_REPOSITION moves the hold point.
 * ``hold_creep`` (a fault, m/s): after a mission ends, the armed rover does not stand
   but creeps on along its heading, as PX4's SIH rover loitering back to its hold point
   did at stops (once 5 m into the orchard's pond, `docs/rover.md`).
@@ -33,6 +43,7 @@ from typing import Any
 from app.rover import protocol as p
 from planner.vehicle import State, Vehicle, acceptance_radius, step
 
+COAST_DECEL = 0.2  # m/s^2 of a coasting SIH rover, throttle 0
 INFEASIBLE = frozenset({p.NAV_TAKEOFF, p.NAV_LAND, p.CONDITION_DELAY})
 POSITION = frozenset({p.NAV_WAYPOINT})
 
@@ -58,8 +69,14 @@ class Executor:
     _target: tuple[float, float] | None = None
     runaway_after: int = 0
     hold_creep: float = 0.0
+    hold_coast: float = 0.0
+    _coast: float = 0.0
     reached: int = 0
     running_away: bool = False
+    miss_after: int = 0
+    missing: bool = False
+    _missed: bool = False
+    _carried: float = 0.0
 
     @property
     def valid(self) -> bool:
@@ -81,8 +98,16 @@ class Executor:
         self.running = True
         return True
 
+    def set_current(self, seq: int) -> bool:
+        """MISSION_SET_CURRENT: drive on to item ``seq`` (False if there is none)."""
+        if not 0 <= seq < len(self.items):
+            return False
+        self.current, self.missing, self._carried = seq, False, 0.0
+        return True
+
     def hold(self) -> None:
         self.running_away = False
+        self._carried = 0.0  # loitering, the controller sends the hold point's radius
         self.running = False
         self.hold_point = (self.state.north, self.state.east)
 
@@ -158,7 +183,20 @@ class Executor:
             ahead = (s.north + 1e3 * math.cos(s.heading), s.east + 1e3 * math.sin(s.heading))
             step(v, s, target=ahead, leg_start=(s.north, s.east), target_speed=speed, dt=dt)
             return events
-        if dist <= acceptance_radius(v, self._leg_start, target, nxt):
+        if self.missing:  # on along the leg's extension, never taking the waypoint
+            n, e = target[0] - self._leg_start[0], target[1] - self._leg_start[1]
+            far = 1e3 / max(math.hypot(n, e), 1e-9)
+            ahead = (target[0] + n * far, target[1] + e * far)
+            step(v, s, target=ahead, leg_start=target, target_speed=speed, dt=dt)
+            return events
+        radius = max(acceptance_radius(v, self._leg_start, target, nxt), self._carried)
+        self._carried = 0.0
+        if dist <= radius and self.miss_after and self.reached == self.miss_after:
+            if not self._missed and nxt is not None:
+                self.missing = self._missed = True
+                return events
+        if dist <= radius:
+            self._carried = radius
             self.reached += 1
             if self.runaway_after and self.reached == self.runaway_after and nxt is not None:
                 self.running_away = True
@@ -169,6 +207,8 @@ class Executor:
             if self._next_index() is None:
                 self.running, self.finished = False, True
                 self.hold_point = None  # "Mission finished, loitering" where it stops
+                if self.hold_coast > 0:
+                    self.hold_point, self._coast = (s.north, s.east), self.hold_coast
                 events.append(("finished", self.current))
             return events
         if nxt is None:  # the last waypoint: brake to stop on it
@@ -185,6 +225,12 @@ class Executor:
             return
         point = self.hold_point
         dist = math.hypot(point[0] - s.north, point[1] - s.east) if point else 0.0
+        if armed and self._coast > 0 and dist <= v.nav_acc_rad:  # rolling on, throttle 0
+            s.north += self._coast * math.cos(s.heading) * dt
+            s.east += self._coast * math.sin(s.heading) * dt
+            self._coast = max(self._coast - COAST_DECEL * dt, 0.0)
+            return
+        self._coast = 0.0
         if not armed or point is None or dist <= v.nav_acc_rad:
             step(v, s, target=None, leg_start=(s.north, s.east), target_speed=0.0, dt=dt)
             return
