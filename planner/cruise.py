@@ -104,6 +104,19 @@ def drought_grid(field: FieldGrid, state: FieldState, idw_radius: float = 5.0) -
     A cell's own latest reading wins; an unexplored cell without one is assumed driest
     (D = 1, "maximum risk"); the others take the 1/d^2-weighted mean of readings within
     ``idw_radius`` cells, or 1 when there is none.
+
+    Parameters
+    ----------
+    field : FieldGrid
+    state : FieldState
+        Visits and the latest reading of each cell (NaN where none).
+    idw_radius : float, optional
+        Cells around a cell whose readings its estimate weighs.
+
+    Returns
+    -------
+    ndarray of float, shape ``field.shape``
+        D in [0, 1] on traversable cells, 0 elsewhere.
     """
     has = np.isfinite(state.measured)
     reach = int(math.floor(idw_radius))
@@ -124,6 +137,19 @@ def drought_truth(field: FieldGrid, seed: int | None = 0, noise: float = 0.08) -
     """A simulated ground truth: drier further from water (paper Fig. 5), plus noise.
 
     Without water on the map, dryness grows from the west edge instead.
+
+    Parameters
+    ----------
+    field : FieldGrid
+    seed : int or None, optional
+        Seed of the noise (None: a fresh one).
+    noise : float, optional
+        Standard deviation of the Gaussian noise added to the distance trend.
+
+    Returns
+    -------
+    ndarray of float, shape ``field.shape``
+        Drought in [0, 1], from 0.15 beside water to 0.95 furthest from it.
     """
     rng = np.random.default_rng(seed)
     water = field.terrain == WATER
@@ -243,6 +269,42 @@ def plan(
     ``vehicle``, each round also gets the route that vehicle drives (`plan_route`, the
     rover assumed to face along the first leg); a round whose route cannot be driven
     keeps ``route=None`` and says why in ``route_error``.
+
+    Parameters
+    ----------
+    field : FieldGrid
+    start, target : tuple of int
+        ``(row, col)`` cells, traversable and different.
+    rounds : int, optional
+        Cruises to plan, 1 to 100.
+    algorithm : {"bayes", "classic"}, optional
+        The paper's Bayesian colony (maximum-risk rule, drought and exploration factors
+        after the first round) or the classic one (distance and obstacles only).
+    params : PlanParams, optional
+    seed : int or None, optional
+    state : FieldState, optional
+    truth : ndarray of float, optional
+    callback : callable, optional
+    vehicle : Vehicle, optional
+    route_params : RouteParams, optional
+
+    Returns
+    -------
+    PlanResult
+        Every round, and the state tables after the last.
+
+    Raises
+    ------
+    ParameterError
+        For an unknown algorithm, a rounds count out of range, or shapes that do not fit.
+    CellError
+        If ``start`` or ``target`` is not a traversable cell, or they are the same.
+    NoPathError
+        If the target cannot be reached from the start.
+    SearchError
+        If no ant reached the target.
+    PlanCancelled
+        When ``callback`` returns False.
 
     Examples
     --------

@@ -176,7 +176,25 @@ _LOOKUP[ord("S")] = _LOOKUP[ord("T")] = GROUND
 
 
 def parse_text(text: str, *, cell_size: float = 1.0, name: str = "") -> FieldGrid:
-    """Read a text map; raise `MapFormatError` naming the line and column of a bad cell."""
+    """A field from the text format (one character a cell, a line a row; docs/PLANNER.md).
+
+    Parameters
+    ----------
+    text : str
+        The map; ``S`` and ``T`` mark the start and target (crop underneath).
+    cell_size : float, optional
+        Metres a cell.
+    name : str, optional
+
+    Returns
+    -------
+    FieldGrid
+
+    Raises
+    ------
+    MapFormatError
+        Naming the line and column of a bad cell, or lines of different lengths.
+    """
     lines = [ln.rstrip("\r") for ln in text.splitlines()]
     while lines and not lines[-1].strip():
         lines.pop()
@@ -308,7 +326,28 @@ def load_map(
     cell_size: float | None = None,
     name: str = "",
 ) -> FieldGrid:
-    """Load a map from a path or raw bytes, choosing the format from its content."""
+    """A field from a file or its bytes: text, PNG/JPEG image, or JSON grid, told apart by
+    their content.
+
+    Parameters
+    ----------
+    source : str, Path or bytes
+        A path, or the file's bytes.
+    shape : tuple of int, optional
+        ``(rows, cols)`` an image is resampled to (default: a cell a pixel).
+    cell_size : float, optional
+        Metres a cell (default: the file's own, or 1).
+    name : str, optional
+
+    Returns
+    -------
+    FieldGrid
+
+    Raises
+    ------
+    MapFormatError
+        If the file cannot be read or is in none of the formats.
+    """
     if isinstance(source, bytes):
         data = source
     else:

@@ -110,7 +110,26 @@ class IrrigationPlan:
 def irrigated_mask(
     shape: tuple[int, int], path: NDArray[np.int64], radius: int
 ) -> NDArray[np.bool_]:
-    """Cells within Chebyshev ``radius`` of any cell of ``path``."""
+    """Cells within Chebyshev ``radius`` of any cell of ``path``: what a spray reaches.
+
+    Parameters
+    ----------
+    shape : tuple of int
+        ``(rows, cols)`` of the field.
+    path : ndarray of int, shape (k, 2)
+        ``(row, col)`` cells, inside ``shape``.
+    radius : int
+        Spray radius in cells (0: the path's own cells).
+
+    Returns
+    -------
+    ndarray of bool, shape ``shape``
+
+    Examples
+    --------
+    >>> int(irrigated_mask((5, 5), np.array([[2, 2]]), 1).sum())
+    9
+    """
     rows, cols = shape
     mask = np.zeros((rows + 2 * radius, cols + 2 * radius), dtype=bool)
     for dr in range(2 * radius + 1):

@@ -59,7 +59,29 @@ def require_reachable(field: FieldGrid, start: Cell, target: Cell) -> None:
 
 
 def shortest_path(field: FieldGrid, start: Cell, target: Cell) -> tuple[float, NDArray[np.int64]]:
-    """Dijkstra optimum: ``(length in cells, (k, 2) array of cells)``."""
+    """The shortest 8-connected path from ``start`` to ``target`` (Dijkstra, csgraph).
+
+    Parameters
+    ----------
+    field : FieldGrid
+        The map; obstacles and water are impassable, diagonal moves cost sqrt(2).
+    start, target : tuple of int
+        ``(row, col)`` cells.
+
+    Returns
+    -------
+    length : float
+        In cells.
+    path : ndarray of int, shape (k, 2)
+        The cells from ``start`` to ``target``.
+
+    Raises
+    ------
+    CellError
+        If ``start`` or ``target`` is outside the field or not traversable.
+    NoPathError
+        If obstacles or water cut ``target`` off from ``start``.
+    """
     field.check_cell(start, "start")
     field.check_cell(target, "target")
     cols = field.shape[1]
