@@ -19,7 +19,7 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
-from tests.e2e.conftest import free_port
+from tests.server import free_port
 
 WANTED = os.environ.get("FIELDANT_TEST_DATABASE", "sqlite")
 _names = itertools.count(1)

@@ -22,3 +22,13 @@ def wait_job(
             return job
         time.sleep(0.05)
     raise AssertionError(f"job {job_id} is {job.get('state')}, not {until}, after {timeout} s")
+
+
+def wait_for(predicate, timeout: float, what: str, every: float = 0.1):  # type: ignore[no-untyped-def]
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        value = predicate()
+        if value:
+            return value
+        time.sleep(every)
+    raise AssertionError(f"timed out after {timeout} s waiting for {what}")

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 from collections.abc import Iterator
 from pathlib import Path
-from typing import Any
 
 import pytest
 from fastapi.testclient import TestClient
@@ -14,17 +13,7 @@ from app.config import Settings
 from app.main import create_app
 from tests import pg
 
-TOKEN = "test-token"
-
-FARM = [
-    "~.cccccccccc",
-    "~.cccccccccc",
-    "~.cc####cccc",
-    "~.cccccccccc",
-    "~.====c=====",
-    "~.cccccccccc",
-    "~.cccccccccc",
-]
+from .helpers import TOKEN
 
 
 @pytest.fixture(scope="session")
@@ -63,14 +52,3 @@ def client(settings: Settings) -> Iterator[TestClient]:
     with TestClient(create_app(settings)) as c:
         c.headers["Authorization"] = f"Bearer {TOKEN}"
         yield c
-
-
-def make_field(client: TestClient, grid: list[str] | None = None, **extra: Any) -> dict[str, Any]:
-    body = {"name": "North plot", "grid": grid or FARM, "cell_size": 1.0, **extra}
-    response = client.post("/api/fields", json=body)
-    assert response.status_code == 201, response.text
-    return response.json()
-
-
-def small_plan(**extra: Any) -> dict[str, Any]:
-    return {"start": [0, 2], "target": [6, 11], "colony": {"ants": 20, "iterations": 15}, **extra}

@@ -8,9 +8,9 @@ from pathlib import Path
 
 import httpx
 
-from tests.e2e.conftest import Server, free_port
+from tests.server import Server, free_port
 
-from .conftest import FARM
+from .helpers import FARM
 
 
 def test_forty_uploads_at_once_are_all_stored(tmp_path: Path, database_url: str) -> None:

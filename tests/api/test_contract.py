@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from fastapi.testclient import TestClient
 
-from .conftest import make_field
+from .helpers import make_field
 
 ERROR = {"$ref": "#/components/schemas/ErrorBody"}
 

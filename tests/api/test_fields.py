@@ -12,7 +12,7 @@ from app.config import Settings
 from app.main import create_app
 from planner import TERRAIN_COLOURS
 
-from .conftest import FARM, TOKEN, make_field
+from .helpers import FARM, TOKEN, make_field
 
 
 def field_count(client: TestClient) -> int:

@@ -14,7 +14,7 @@ from app.config import Settings
 from app.main import create_app
 from tests import pg
 
-from .conftest import FARM, TOKEN
+from .helpers import FARM, TOKEN
 
 FAR_FUTURE = "9999-12-31T23:00-05:00"  # valid ISO 8601, but year 10000 in UTC
 

@@ -8,7 +8,7 @@ from fastapi.testclient import TestClient
 
 from tests.waiting import wait_job
 
-from .conftest import make_field
+from .helpers import make_field
 
 LONG = {
     "start": [0, 0],
@@ -73,6 +73,13 @@ def test_a_crashed_worker_fails_its_job_with_a_message(client: TestClient, setti
         time.sleep(0.05)
     engine.dispose()
     assert pid and pid != os.getpid()
+    # Planning gives way to the server and the rover link: the worker runs niced.
+    wanted = min(os.getpriority(os.PRIO_PROCESS, 0) + 10, 19)
+    for _ in range(100):
+        if os.getpriority(os.PRIO_PROCESS, pid) == wanted:
+            break
+        time.sleep(0.02)
+    assert os.getpriority(os.PRIO_PROCESS, pid) == wanted
     os.kill(pid, signal.SIGKILL)
     job = wait_job(client, job_id, timeout=10)
     assert job["state"] == "failed"
@@ -150,7 +157,7 @@ def test_a_job_over_the_time_limit_is_stopped_and_says_why(
     from app.config import Settings
     from app.main import create_app
 
-    from .conftest import TOKEN
+    from .helpers import TOKEN
 
     settings = Settings(
         data_dir=tmp_path,
@@ -178,7 +185,7 @@ def test_a_job_over_the_memory_limit_is_stopped_and_says_why(
     from app.config import Settings
     from app.main import create_app
 
-    from .conftest import TOKEN
+    from .helpers import TOKEN
 
     # A worker holds the planner's libraries (numpy, scipy, numba): far over 5 MB.
     settings = Settings(

@@ -8,7 +8,7 @@ from planner import GeoReference
 from tests.test_cli import fieldant
 from tests.waiting import wait_job
 
-from .conftest import FARM, make_field, small_plan
+from .helpers import FARM, make_field, small_plan
 
 
 def submit(client: TestClient, field_id: int, **extra: object) -> dict:

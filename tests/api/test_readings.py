@@ -6,7 +6,7 @@ from PIL import Image
 
 from planner import GeoReference
 
-from .conftest import make_field
+from .helpers import make_field
 
 
 def centre(field: dict, row: int, col: int) -> tuple[float, float]:

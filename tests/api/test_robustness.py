@@ -3,7 +3,7 @@
 import pytest
 from fastapi.testclient import TestClient
 
-from .conftest import make_field
+from .helpers import make_field
 
 BODIES = [
     b"{not json",

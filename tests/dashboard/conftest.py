@@ -22,8 +22,8 @@ from app.config import Settings
 from app.main import create_app
 from planner import GeoReference
 from tests.data import FARM_START
-from tests.e2e.conftest import ROOT, free_udp_port
-from tests.rover.conftest import sim_rover
+from tests.rovers import sim_rover
+from tests.server import ROOT, free_udp_port
 
 TOKEN = "browser-token"
 ARTIFACTS = ROOT / "artifacts" / "screenshots"

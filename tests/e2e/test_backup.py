@@ -8,9 +8,8 @@ import subprocess
 import sys
 from pathlib import Path
 
-from tests.api.conftest import FARM
-
-from .conftest import ROOT, running_server
+from tests.api.helpers import FARM
+from tests.server import ROOT, running_server
 
 
 def fieldant(data: Path, *args: str) -> subprocess.CompletedProcess[str]:

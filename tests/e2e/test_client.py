@@ -25,8 +25,8 @@ from typing import Any
 import httpx
 import pytest
 
-from tests.api.conftest import FARM
-from tests.e2e.conftest import Server, running_server
+from tests.api.helpers import FARM
+from tests.server import Server, running_server
 
 pytestmark = pytest.mark.slow
 

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import pytest
 
-from tests.e2e.conftest import ROOT, running_server
+from tests.server import ROOT, running_server
 from tests.waiting import wait_job
 
 pytestmark = pytest.mark.slow

@@ -10,9 +10,8 @@ import httpx
 import pytest
 
 from planner import GeoReference
+from tests.server import running_server
 from tests.waiting import wait_job
-
-from .conftest import running_server
 
 pytestmark = pytest.mark.slow
 

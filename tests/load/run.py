@@ -37,7 +37,7 @@ from typing import Any
 import httpx
 
 from planner import load_map
-from tests.e2e.conftest import ROOT, Server, free_port
+from tests.server import ROOT, Server, free_port
 
 LOCUSTFILE = Path(__file__).with_name("locustfile.py")
 FARM = load_map(ROOT / "planner" / "maps" / "farm.txt")

@@ -14,8 +14,8 @@ from app.errors import Conflict
 from app.rover.link import LinkHooks, RoverLink
 from app.rover.protocol import FRAME_GLOBAL_RELATIVE_ALT_INT, NAV_WAYPOINT, MissionItemSpec
 from app.rover.state import ActiveMission, Sample
-
-from .conftest import sim_rover, wait_for
+from tests.rovers import sim_rover
+from tests.waiting import wait_for
 
 pytestmark = pytest.mark.slow
 HOME = (20.0, 110.0)

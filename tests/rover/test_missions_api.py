@@ -20,9 +20,9 @@ import pytest
 
 from planner import GeoReference, drought_truth, parse_text
 from tests.data import FARM, FARM_START, FARM_TARGET
-from tests.e2e.conftest import Server, free_port, free_udp_port
-
-from .conftest import sim_rover, wait_for
+from tests.rovers import sim_rover
+from tests.server import Server, free_port, free_udp_port
+from tests.waiting import wait_for
 
 pytestmark = pytest.mark.slow
 

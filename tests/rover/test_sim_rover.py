@@ -16,8 +16,9 @@ from app.rover import exports
 from app.rover.builder import MissionSettings, build_mission
 from app.rover.protocol import MissionItemSpec, first_difference
 from planner.vehicle import Vehicle
+from tests.rovers import ground_station, sim_rover
+from tests.waiting import wait_for
 
-from .conftest import ground_station, sim_rover, wait_for
 from .test_builder import GEO, STRIP, round_result
 
 pytestmark = pytest.mark.slow

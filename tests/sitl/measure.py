@@ -27,7 +27,7 @@ import httpx
 import numpy as np
 
 from planner import GeoReference, irrigated_mask, load_map, parse_text
-from tests.e2e.conftest import ROOT, Server
+from tests.server import ROOT, Server
 from tests.sitl import test_px4_rover as sitl_test
 from tests.sitl.px4 import stack
 

@@ -28,7 +28,7 @@ import pytest
 from planner import GeoReference
 
 if TYPE_CHECKING:
-    from tests.e2e.conftest import Server
+    from tests.server import Server
 
 PUMP_PARAMS = "PWM_MAIN_FUNC3=301"  # servo 3 follows DO_SET_ACTUATOR (actuator set 1)
 
@@ -123,7 +123,7 @@ def stack(
 ) -> Iterator[tuple[Px4, Server]]:
     """PX4 with home on ``start``, ``fieldant sim-sensor`` reading ``rows`` as the truth,
     and ``fieldant serve`` linked to it (default settings), all stopped on exit."""
-    from tests.e2e.conftest import ROOT, Server, free_port
+    from tests.server import ROOT, Server, free_port
 
     (data / "field.txt").write_text("\n".join(rows) + "\n")
     lat, lon = georef.cell_to_latlon([start[0]], [start[1]])

@@ -1,4 +1,5 @@
-"""Rover tests: `fieldant sim-rover` as a subprocess, real MAVLink over UDP loopback."""
+"""`fieldant sim-rover` as a subprocess and a MAVSDK ground station: real MAVLink over
+UDP loopback (the rover and dashboard tests)."""
 
 from __future__ import annotations
 
@@ -10,9 +11,7 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
-import pytest
-
-from tests.e2e.conftest import ROOT, free_udp_port
+from tests.server import ROOT, free_udp_port
 
 
 @contextmanager
@@ -76,13 +75,3 @@ def ground_station(port: int, timeout: float = 15.0) -> Iterator[Any]:
         yield system
     finally:
         gcs.destroy()
-
-
-def wait_for(predicate, timeout: float, what: str, every: float = 0.1):  # type: ignore[no-untyped-def]
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        value = predicate()
-        if value:
-            return value
-        time.sleep(every)
-    pytest.fail(f"timed out after {timeout} s waiting for {what}")

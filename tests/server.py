@@ -1,4 +1,5 @@
-"""End-to-end helpers: `fieldant serve` as a subprocess on a free loopback port."""
+"""`fieldant serve` as a subprocess on a free loopback port, and free ports (every test
+that needs a real server: end-to-end, rover, dashboard, SITL, load)."""
 
 from __future__ import annotations
 
@@ -13,7 +14,7 @@ from pathlib import Path
 
 import httpx
 
-ROOT = Path(__file__).resolve().parents[2]
+ROOT = Path(__file__).resolve().parents[1]
 
 
 def free_port(kind: int = socket.SOCK_STREAM) -> int:

@@ -1,0 +1,31 @@
+"""What the API tests share besides fixtures: the token, a small farm, making a field, a
+small plan."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from fastapi.testclient import TestClient
+
+TOKEN = "test-token"
+
+FARM = [
+    "~.cccccccccc",
+    "~.cccccccccc",
+    "~.cc####cccc",
+    "~.cccccccccc",
+    "~.====c=====",
+    "~.cccccccccc",
+    "~.cccccccccc",
+]
+
+
+def make_field(client: TestClient, grid: list[str] | None = None, **extra: Any) -> dict[str, Any]:
+    body = {"name": "North plot", "grid": grid or FARM, "cell_size": 1.0, **extra}
+    response = client.post("/api/fields", json=body)
+    assert response.status_code == 201, response.text
+    return response.json()
+
+
+def small_plan(**extra: Any) -> dict[str, Any]:
+    return {"start": [0, 2], "target": [6, 11], "colony": {"ants": 20, "iterations": 15}, **extra}
