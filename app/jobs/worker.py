@@ -8,6 +8,7 @@ job's final state in one transaction.
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import os
 import time
@@ -24,6 +25,8 @@ from app.services.history import field_state
 from app.services.plans import planner_params
 from planner import PlanCancelled, PlannerError, plan
 from planner.vehicle import Vehicle
+
+JOB_NICENESS = 10
 
 log = logging.getLogger("fieldant.worker")
 
@@ -48,7 +51,12 @@ def run_job(db_url: str, job_id: int, progress_interval: float = 0.25, attempt: 
 
     Every write is guarded by the attempt, so a worker left over from a server killed
     mid-job (claimed again since) can neither move the progress back nor write results:
-    each job's results are written once, by the run that finishes it."""
+    each job's results are written once, by the run that finishes it.
+
+    The worker runs at a lower priority (nice ``JOB_NICENESS``): planning may take every
+    core, but the server's requests and the rover link come first."""
+    with contextlib.suppress(OSError):
+        os.nice(JOB_NICENESS)
     engine = make_engine(db_url)
     factory = session_factory(engine)
     parent = os.getppid()
