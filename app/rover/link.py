@@ -150,7 +150,7 @@ class RoverLink:
         self._on_vehicle: list[MissionItemSpec] = []  # the part the vehicle holds
         self._uploads = 0  # parts transferred so far: which one the vehicle holds
         self._altitude = 0.0  # metres above sea level, for commands that need one
-        self._move_task: asyncio.Task[None] | None = None
+        self._commands: set[asyncio.Task[None]] = set()  # one-off commands in flight
 
     # -- thread and loop ------------------------------------------------------------
     def start(self) -> None:
@@ -239,6 +239,13 @@ class RoverLink:
 
     def _spawn(self, coro: Coroutine[Any, Any, None]) -> None:
         self._tasks.append(self._loop.create_task(coro))
+
+    def _send(self, coro: Coroutine[Any, Any, None]) -> None:
+        """Run a one-off command beside the watchers (the loop keeps only weak references
+        to tasks: the set holds each until it is done)."""
+        task = self._loop.create_task(coro)
+        self._commands.add(task)
+        task.add_done_callback(self._commands.discard)
 
     async def _discover(self) -> None:
         while self._system is None:
@@ -355,8 +362,8 @@ class RoverLink:
         if self._current.get("state") != 3 or self._get("mode") != "MISSION":
             return
         seq = self._current.get("seq", 0)
-        if (self._uploads, seq) == rec.moved_on:
-            return
+        if rec.moved_on is not None and rec.moved_on >= (self._uploads, seq):
+            return  # once, and never back: PX4 may be past the item it last reported
         beyond = past_waypoint(self._on_vehicle, seq, lat, lon)
         if beyond is None or beyond < PASSED_M:
             return
@@ -366,13 +373,16 @@ class RoverLink:
             seq,
             rec.part + 1,
         )
-        self._move_task = self._loop.create_task(self._set_current(seq + 1, self._uploads))
+        self._send(self._set_current(rec, seq + 1, self._uploads))
 
-    async def _set_current(self, seq: int, upload: int) -> None:
+    async def _set_current(self, rec: Recording, seq: int, upload: int) -> None:
         from mavsdk.plugins.mission_raw import MissionRawError
 
-        # PX4 may have reached it after all, or the part been replaced, meanwhile.
+        # PX4 may have reached it after all, or the part been replaced or be being
+        # replaced (a recovery, the next part) meanwhile.
         if self._uploads != upload or self._current.get("seq") != seq - 1:
+            return
+        if rec.recovering or rec.advancing or self._finishing:
             return
         try:
             await self.mission.set_current_mission_item(seq)
@@ -822,7 +832,7 @@ class RoverLink:
             return
         if watch.off_hold_m(lat, lon) > RECENTRE_M and time.monotonic() - watch.moved_at > 0.2:
             watch.held_at, watch.moved_at = (lat, lon), time.monotonic()
-            self._move_task = self._loop.create_task(self._hold_here(lat, lon))
+            self._send(self._hold_here(lat, lon))
         drift = watch.drift_m(lat, lon)
         deep = active.keep_out.depth(lat, lon) if active.keep_out is not None else 0.0
         if drift <= self.hold_drift_m and deep <= self.keep_out_m:
