@@ -240,6 +240,13 @@ class RoverLink:
     def _spawn(self, coro: Coroutine[Any, Any, None]) -> None:
         self._tasks.append(self._loop.create_task(coro))
 
+    async def _commands_done(self, timeout: float = 3.0) -> None:
+        """Wait for one-off commands in flight before a mission transfer: MAVSDK's mission
+        protocol takes one exchange at a time (a farm run's recovery hung after a
+        MISSION_SET_CURRENT, the suspected cause)."""
+        if self._commands:
+            await asyncio.wait(set(self._commands), timeout=timeout)
+
     def _send(self, coro: Coroutine[Any, Any, None]) -> None:
         """Run a one-off command beside the watchers (the loop keeps only weak references
         to tasks: the set holds each until it is done)."""
@@ -418,6 +425,7 @@ class RoverLink:
             part = rest_of_part(
                 self._on_vehicle, seq, lat, lon, self._get("heading"), keep_out=self._keep_out
             )
+            await self._commands_done()
             await self._transfer(part)
             rec.total = len(part)
             await self.mission.start_mission()
@@ -803,6 +811,7 @@ class RoverLink:
             part = self._from_here(active.parts[rec.part + 1])
             for attempt in range(4):
                 try:
+                    await self._commands_done()
                     await self._transfer(part)
                     rec.total = len(part)
                     # Disarmed to stop a creep (below): telemetry may not say so yet.
