@@ -383,7 +383,15 @@ class RoverLink:
         self._send(self._set_current(rec, seq + 1, self._uploads))
 
     async def _set_current(self, rec: Recording, seq: int, upload: int) -> None:
-        from mavsdk.plugins.mission_raw import MissionRawError
+        """Send one MISSION_SET_CURRENT for ``seq``, and nothing after it.
+
+        Not MAVSDK's ``set_current_mission_item``: it sends MISSION_SET_CURRENT again for
+        every MISSION_CURRENT that names another item, and PX4 answers only in its 1 Hz
+        MISSION_CURRENT stream (0.5 s in SITL), so a rover that reached ``seq`` meanwhile
+        was sent back to it, and then through the rest of its part inside a 3 m
+        acceptance radius. DO_SET_MISSION_CURRENT, which has an ACK, is UNSUPPORTED on
+        this PX4 (docs/rover.md)."""
+        from mavsdk.plugins.mavlink_direct import MavlinkDirectError, MavlinkMessage
 
         # PX4 may have reached it after all, or the part been replaced or be being
         # replaced (a recovery, the next part) meanwhile.
@@ -391,9 +399,20 @@ class RoverLink:
             return
         if rec.recovering or rec.advancing or self._finishing:
             return
+        sysid = await self._system.get_system_id()
+        fields = {"target_system": sysid, "target_component": 1, "seq": seq, "mission_type": 0}
         try:
-            await self.mission.set_current_mission_item(seq)
-        except MissionRawError as exc:
+            await self.direct.send_message(
+                MavlinkMessage(
+                    message_name="MISSION_SET_CURRENT",
+                    system_id=0,
+                    component_id=0,
+                    target_system_id=sysid,
+                    target_component_id=1,
+                    fields_json=json.dumps(fields),
+                )
+            )
+        except MavlinkDirectError as exc:
             log.warning("could not move the rover on to item %d: %s", seq, exc)
 
     async def _recover(self, rec: Recording, off: float, deep: float) -> None:

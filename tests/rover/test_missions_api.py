@@ -360,18 +360,25 @@ def test_a_rover_that_runs_off_its_route_is_put_back_on_it(stack: dict[str, Any]
 def test_a_waypoint_passed_wide_of_is_taken_as_passed(stack: dict[str, Any]) -> None:
     """As PX4's rover did in SITL: it passes a waypoint outside its acceptance radius and
     follows that leg's extension. The link takes the waypoint as passed once the rover is
-    beyond it and moves PX4 on to the next item: no detour, no recovery."""
+    beyond it and moves PX4 on to the next item: no detour, no recovery. Once: the rover
+    answers in its 1 Hz MISSION_CURRENT stream, and by then it may have moved on (a
+    client that repeats the request while the answer names another item, as MAVSDK's
+    set_current_mission_item does, sends it back)."""
     api: httpx.Client = stack["api"]
     field, plan = planned_round(api)
     seen = len(stack["server"].log.read_text())  # the module's tests share the server
-    with sim_rover(*rover_args(stack["data"], "--miss-after", "3"), speedup=4, port=stack["port"]):
+    rover_log = stack["data"] / "passed-wide-rover.log"
+    args = rover_args(stack["data"], "--miss-after", "3")
+    with sim_rover(*args, speedup=4, port=stack["port"], log=rover_log):
         wait_for(lambda: connected(api), 20, "the rover link")
         mission = api.post(f"/api/plans/{plan['id']}/rounds/1/mission").json()
         assert api.post(f"/api/missions/{mission['id']}/start").status_code == 200
         done = wait_for(lambda: ended(api, mission["id"]), 120, "the mission to end")
     assert done["state"] == "complete", done
     log = stack["server"].log.read_text()[seen:]
-    assert "outside PX4's acceptance radius: going on" in log
+    moved_on = log.count("outside PX4's acceptance radius: going on")
+    assert moved_on >= 1
+    assert rover_log.read_text().count("MISSION_SET_CURRENT") == moved_on
     assert "off its route" not in log
     cruise = next(
         c

@@ -220,8 +220,9 @@ class SimRover:
             self._clear()
             self._ack(src, 0)
         elif name == "MISSION_SET_CURRENT":
+            # PX4 answers in its 1 Hz MISSION_CURRENT stream, not at once (SITL: 0.5 s).
+            log.info("MISSION_SET_CURRENT %d (current item %d)", int(f["seq"]), self.ex.current)
             self.ex.set_current(int(f["seq"]))
-            self._report_current()
 
     def _on_command(self, msg: Any) -> None:
         f = json.loads(msg.fields_json)
@@ -230,7 +231,7 @@ class SimRover:
         if command == p.DO_SET_ACTUATOR and f.get("param1") is not None:
             self.ex.pump = float(f["param1"])
         elif command == p.DO_SET_MISSION_CURRENT:
-            result = 0 if self.ex.set_current(int(f["param1"])) else 4  # 4: failed
+            result = 3  # UNSUPPORTED, as this PX4 answers: MISSION_SET_CURRENT moves it on
         elif command == p.DO_REPOSITION:  # as COMMAND_INT (MAVSDK) or COMMAND_LONG
             lat, lon = (f["x"] / 1e7, f["y"] / 1e7) if "x" in f else (f["param5"], f["param6"])
             self.ex.hold_point = self._local(float(lat), float(lon))
@@ -245,8 +246,6 @@ class SimRover:
             target_system=msg.system_id,
             target_component=msg.component_id,
         )
-        if command == p.DO_SET_MISSION_CURRENT:
-            self._report_current()
 
     def _request(self, src: tuple[int, int], seq: int) -> None:
         self._send(
