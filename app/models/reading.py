@@ -16,7 +16,11 @@ class Reading(Base):
     """
 
     __tablename__ = "reading"
-    __table_args__ = (Index("ix_reading_field_time", "field_id", "measured_at"),)
+    __table_args__ = (
+        Index("ix_reading_field_time", "field_id", "measured_at"),
+        # Each sensor's newest reading is one seek (`services.readings.latest_per_sensor`).
+        Index("ix_reading_field_sensor_time", "field_id", "sensor_id", "measured_at", "id"),
+    )
 
     id: Mapped[int] = mapped_column(Integer, primary_key=True)
     field_id: Mapped[int] = mapped_column(ForeignKey("field.id", ondelete="CASCADE"))

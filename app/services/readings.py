@@ -8,13 +8,13 @@ import math
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from datetime import datetime
-from typing import TypeVar
+from typing import Any, TypeVar
 
 import numpy as np
 from numpy.typing import NDArray
 from pydantic import ValidationError
 from sqlalchemy import Select, func, select
-from sqlalchemy.orm import Session
+from sqlalchemy.orm import Session, aliased
 
 from app.errors import InvalidInput
 from app.models import Field, Reading
@@ -154,18 +154,22 @@ class ReadingFilter:
     source: str | None = None
 
     def apply(self, stmt: Select[Selected]) -> Select[Selected]:
+        return self.apply_to(Reading, stmt)
+
+    def apply_to(self, table: Any, stmt: Select[Selected]) -> Select[Selected]:
+        """The filters on ``table``: `Reading` or an alias of it (a correlated query)."""
         if self.since is not None:
-            stmt = stmt.where(Reading.measured_at >= self.since)
+            stmt = stmt.where(table.measured_at >= self.since)
         if self.until is not None:
-            stmt = stmt.where(Reading.measured_at <= self.until)
+            stmt = stmt.where(table.measured_at <= self.until)
         if self.sensor_id is not None:
-            stmt = stmt.where(Reading.sensor_id == self.sensor_id)
+            stmt = stmt.where(table.sensor_id == self.sensor_id)
         if self.kind is not None:
-            stmt = stmt.where(Reading.kind == self.kind)
+            stmt = stmt.where(table.kind == self.kind)
         if self.source == "probe":
-            stmt = stmt.where(Reading.cruise_id.is_(None))
+            stmt = stmt.where(table.cruise_id.is_(None))
         elif self.source == "rover":
-            stmt = stmt.where(Reading.cruise_id.is_not(None))
+            stmt = stmt.where(table.cruise_id.is_not(None))
         return stmt
 
 
@@ -180,21 +184,36 @@ def query(
 def latest_per_sensor(
     *, session: Session, field_id: int, where: ReadingFilter, window: Window
 ) -> tuple[Sequence[Reading], int]:
-    """Each sensor's newest reading (of those ``where`` admits), by sensor id."""
-    ranked = where.apply(
-        select(
-            Reading.id,
-            func.row_number()
-            .over(
-                partition_by=Reading.sensor_id,
-                order_by=(Reading.measured_at.desc(), Reading.id.desc()),
-            )
-            .label("rank"),
-        ).where(Reading.field_id == field_id)
-    ).subquery()
-    newest = select(ranked.c.id).where(ranked.c.rank == 1)
-    stmt = select(Reading).where(Reading.id.in_(newest))
-    return page(session, stmt.order_by(Reading.sensor_id, Reading.id), window)
+    """Each sensor's newest reading (of those ``where`` admits), by sensor id.
+
+    One index seek a sensor (``ix_reading_field_sensor_time``) over the page's sensors,
+    not a ranking of every reading of the field: with 32,000 readings of 160 sensors that
+    took 70-100 ms a request, half the server's time under 50 dashboards."""
+    admitted = where.apply(select(Reading.sensor_id).where(Reading.field_id == field_id))
+    total = session.scalar(select(func.count()).select_from(admitted.distinct().subquery()))
+    sensors = (
+        admitted.distinct()
+        .order_by(Reading.sensor_id)
+        .offset(window.offset)
+        .limit(window.limit)
+        .subquery()
+    )
+    other = aliased(Reading)
+    newest = (
+        where.apply_to(
+            other,
+            select(other.id).where(
+                other.field_id == field_id, other.sensor_id == sensors.c.sensor_id
+            ),
+        )
+        .order_by(other.measured_at.desc(), other.id.desc())
+        .limit(1)
+        .correlate(sensors)
+        .scalar_subquery()
+    )
+    stmt = select(Reading).where(Reading.id.in_(select(newest).select_from(sensors)))
+    rows = session.scalars(stmt.order_by(Reading.sensor_id, Reading.id)).all()
+    return rows, int(total or 0)
 
 
 def latest_grid(*, session: Session, field: Field) -> NDArray[np.float64]:

@@ -146,3 +146,44 @@ def test_drought_grid_uses_latest_reading_and_maximum_risk(client: TestClient) -
     image = Image.open(io.BytesIO(png.content)).convert("RGB")
     k = image.width // 12
     assert image.getpixel((4 * k + 1, 3 * k + 1)) != image.getpixel((6 * k + 1, 3 * k + 1))
+
+
+def test_latest_per_sensor_takes_each_sensors_newest_admitted_reading(client: TestClient) -> None:
+    f = make_field(client)
+    days = ["2026-06-01T08:00:00Z", "2026-06-03T08:00:00Z", "2026-06-02T08:00:00Z"]
+    # Reading k is sensor s(k % 4)'s, on day days[k % 3], of value 0.05 (k + 1).
+    batch = [
+        reading(f, 1, k, round(0.05 * (k + 1), 2), at=days[k % 3], sensor=f"s{k % 4}")
+        for k in range(12)
+    ]
+    batch.append(reading(f, 2, 2, 25.0, kind="moisture", at="2026-06-09T08:00:00Z", sensor="s0"))
+    # s3 reads twice at one time (k = 7 and this one): the one stored later wins.
+    batch.append(reading(f, 2, 3, 0.77, at=days[1], sensor="s3"))
+    url = f"/api/fields/{f['id']}/readings"
+    assert client.post(url, json={"readings": batch}).status_code == 201
+
+    def latest(**params: str | int) -> dict:
+        response = client.get(f"{url}/latest", params=params)
+        assert response.status_code == 200, response.text
+        return response.json()
+
+    def values(page: dict) -> dict[str, float]:
+        return {r["sensor_id"]: r["value"] for r in page["items"]}
+
+    every = latest()
+    assert every["total"] == 4
+    assert values(every) == {"s0": 25.0, "s1": 0.1, "s2": 0.55, "s3": 0.77}
+    assert every["items"][0]["kind"] == "moisture"
+    assert values(latest(kind="drought")) == {"s0": 0.25, "s1": 0.1, "s2": 0.55, "s3": 0.77}
+    assert values(latest(until="2026-06-01T12:00:00Z")) == {
+        "s0": 0.05,
+        "s1": 0.5,
+        "s2": 0.35,
+        "s3": 0.2,
+    }
+    pages = [latest(limit=3), latest(limit=3, offset=3)]
+    assert [p["total"] for p in pages] == [4, 4]
+    assert [r["sensor_id"] for p in pages for r in p["items"]] == ["s0", "s1", "s2", "s3"]
+    assert pages[0]["next"] is not None and pages[1]["next"] is None
+    assert values(latest(sensor_id="s2")) == {"s2": 0.55}
+    assert latest(source="rover")["total"] == 0

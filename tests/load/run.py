@@ -17,6 +17,7 @@ the database::
 
     python -m tests.load.run                 # 50 readers, 20 uploaders, 20 followers, 60 s
     python -m tests.load.run --seconds 10 --readers 10 --uploaders 4 --followers 4
+    python -m tests.load.run --by-path       # and the probe's times per path
 """
 
 from __future__ import annotations
@@ -94,6 +95,7 @@ class Probe:
     def __init__(self, url: str, paths: list[str]) -> None:
         self.url, self.paths = url, paths
         self.times: list[float] = []
+        self.by_path: dict[str, list[float]] = {path: [] for path in paths}
         self.failed = 0
         self.stop = threading.Event()
         self.thread = threading.Thread(target=self._run, daemon=True)
@@ -109,25 +111,32 @@ class Probe:
                 except httpx.HTTPError:
                     ok = False
                 self.times.append(time.perf_counter() - began)
+                self.by_path[path].append(self.times[-1])
                 self.failed += not ok
 
-    def row(self, phase: str, seconds: int) -> dict[str, Any]:
-        t = sorted(self.times) or [0.0]
+    def row(self, phase: str, seconds: int, path: str | None = None) -> dict[str, Any]:
+        """Percentiles over every probe (or over one ``path``'s)."""
+        times = self.times if path is None else self.by_path[path]
+        t = sorted(times) or [0.0]
 
         def q(f: float) -> float:
             return round(t[min(int(f * len(t)), len(t) - 1)] * 1000, 1)
 
         return {
             "phase": phase,
-            "request": "probe",
-            "count": len(self.times),
-            "failed": self.failed,
-            "per_s": round(len(self.times) / seconds, 1),
+            "request": "probe" if path is None else f"probe {path}",
+            "count": len(times),
+            "failed": self.failed if path is None else 0,
+            "per_s": round(len(times) / seconds, 1),
             "p50_ms": q(0.5),
             "p95_ms": q(0.95),
             "p99_ms": q(0.99),
             "max_ms": round(t[-1] * 1000),
         }
+
+    def rows(self, phase: str, seconds: int, by_path: bool) -> list[dict[str, Any]]:
+        paths = list(self.by_path) if by_path else []
+        return [self.row(phase, seconds)] + [self.row(phase, seconds, p) for p in paths]
 
     def __enter__(self) -> Probe:
         self.thread.start()
@@ -202,7 +211,9 @@ def seed(api: httpx.Client) -> tuple[dict[str, Any], dict[str, Any]]:
     return field, plan
 
 
-def measure(seconds: int, readers: int, uploaders: int, followers: int) -> list[dict[str, Any]]:
+def measure(
+    seconds: int, readers: int, uploaders: int, followers: int, by_path: bool = False
+) -> list[dict[str, Any]]:
     out: list[dict[str, Any]] = []
     with tempfile.TemporaryDirectory(prefix="fieldant-load-") as tmp:
         work = Path(tmp)
@@ -240,7 +251,7 @@ def measure(seconds: int, readers: int, uploaders: int, followers: int) -> list[
                         quiet,
                     )
                 out += [{"phase": "quiet", **r} for r in rows(quiet, seconds)]
-                out.append(probe.row("quiet", seconds))
+                out += probe.rows("quiet", seconds, by_path)
                 before = api.get(f"/api/fields/{field['id']}/readings?limit=1").json()["total"]
                 jobs = [
                     api.post(f"/api/fields/{field['id']}/plans", json=LONG_PLAN).json()["job"]["id"]
@@ -271,7 +282,7 @@ def measure(seconds: int, readers: int, uploaders: int, followers: int) -> list[
                 uploads = [r for r in busy_rows if r["request"] == "upload"]
                 uploaded = sum(r["count"] - r["failed"] for r in uploads)
                 out += [{"phase": "busy", **r} for r in busy_rows]
-                out.append(probe.row("busy", seconds))
+                out += probe.rows("busy", seconds, by_path)
                 out.append(
                     {
                         "phase": "busy",
@@ -296,8 +307,9 @@ def main() -> None:
     parser.add_argument("--uploaders", type=int, default=20)
     parser.add_argument("--followers", type=int, default=20)
     parser.add_argument("--json", action="store_true", help="print JSON rows")
+    parser.add_argument("--by-path", action="store_true", help="the probe's times per path too")
     args = parser.parse_args()
-    result = measure(args.seconds, args.readers, args.uploaders, args.followers)
+    result = measure(args.seconds, args.readers, args.uploaders, args.followers, args.by_path)
     if args.json:
         print(json.dumps(result))
         return
