@@ -400,7 +400,7 @@ class RoverLink:
         if rec.recovering or rec.advancing or self._finishing:
             return
         sysid = await self._system.get_system_id()
-        fields = {"target_system": sysid, "target_component": 1, "seq": seq, "mission_type": 0}
+        fields = {"target_system": sysid, "target_component": 1, "seq": seq}
         try:
             await self.direct.send_message(
                 MavlinkMessage(
