@@ -1,0 +1,28 @@
+// The cruises recorded on a field, and how often each cell was watered.
+import { listAll } from "../api.js";
+import { $, ask, on, state } from "../store.js";
+
+let map;
+
+async function loadCruises() {
+  const wanted = ask("cruises");
+  const cruises = await listAll(`/fields/${state.field.id}/cruises`);
+  if (!wanted()) return;
+  const list = $("cruise-list");
+  list.textContent = "";
+  const visits = state.field.grid.map((row) => new Array(row.length).fill(0));
+  for (const c of cruises) {
+    for (const [r, col] of c.irrigated) visits[r][col] += 1;
+    const li = document.createElement("li");
+    li.textContent = `#${c.id} ${c.mode} ${c.status}: ${c.path.length} cells, ${c.irrigated.length} sprayed, ${c.litres.toFixed(1)} L, ${c.readings_taken} readings`;
+    list.append(li);
+  }
+  if (!cruises.length) list.innerHTML = "<li class=muted>No cruise recorded yet.</li>";
+  map.setLayer("visits", visits);
+}
+
+export function init(mapView) {
+  map = mapView;
+  on("field", loadCruises);
+  on("cruise", loadCruises);
+}

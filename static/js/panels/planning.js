@@ -1,0 +1,72 @@
+// Planning: start and target from the map or typed, the plan form, the job's progress.
+import { api, say } from "../api.js";
+import { $, emit, state } from "../store.js";
+
+let map;
+
+export function pickCell([r, c]) {
+  const form = $("plan-form");
+  form.elements[state.pickNext].value = `${r},${c}`;
+  map.marks[state.pickNext] = [r, c];
+  state.pickNext = state.pickNext === "start" ? "target" : "start";
+  map.draw();
+}
+
+function cellOf(text, what) {
+  const m = /^\s*(\d+)\s*,\s*(\d+)\s*$/.exec(text);
+  if (!m) throw new Error(`${what}: write the cell as row,col (for example 0,2), or click the map.`);
+  return [Number(m[1]), Number(m[2])];
+}
+
+async function submit(e) {
+  e.preventDefault();
+  say($("plan-error"));
+  const f = e.target.elements;
+  try {
+    if (!state.field) throw new Error("Select or upload a field first.");
+    const body = {
+      start: cellOf(f.start.value, "Start"), target: cellOf(f.target.value, "Target"),
+      rounds: Number(f.rounds.value), algorithm: f.algorithm.value,
+      colony: { ants: Number(f.ants.value), iterations: Number(f.iterations.value), alpha: Number(f.alpha.value),
+                beta: Number(f.beta.value), rho: Number(f.rho.value), q0: Number(f.q0.value) },
+    };
+    if (f.seed.value) body.seed = Number(f.seed.value);
+    const plan = await api(`/fields/${state.field.id}/plans`, { method: "POST", json: body });
+    watchJob(plan);
+  } catch (err) {
+    say($("plan-error"), err);
+  }
+}
+
+function watchJob(plan) {
+  const job = plan.job;
+  const bar = $("job-progress"), label = $("job-state"), cancel = $("cancel-job");
+  cancel.disabled = false;
+  cancel.onclick = async () => {
+    try { await api(`/jobs/${job.id}/cancel`, { method: "POST" }); } catch (err) { say($("plan-error"), err); }
+  };
+  const source = new EventSource(`/api/jobs/${job.id}/events`);
+  const show = (j) => {
+    bar.max = j.total || 1;
+    bar.value = j.done;
+    const best = j.best_length ? `, best length ${j.best_length.toFixed(1)} cells` : "";
+    label.textContent = `${j.state}: iteration ${j.done} of ${j.total}${best}`;
+  };
+  source.addEventListener("progress", (e) => show(JSON.parse(e.data)));
+  source.addEventListener("end", async (e) => {
+    source.close();
+    cancel.disabled = true;
+    const j = JSON.parse(e.data);
+    show(j);
+    if (j.state === "failed") say($("plan-error"), new Error(`Planning failed: ${j.error}`));
+    await emit("plan-finished", plan.id);
+  });
+  source.onerror = () => {
+    if (source.readyState === EventSource.CLOSED) label.textContent += " (progress stream closed)";
+  };
+}
+
+export function init(mapView) {
+  map = mapView;
+  $("plan-form").addEventListener("submit", submit);
+}

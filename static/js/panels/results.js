@@ -1,0 +1,118 @@
+// A field's plans and their results: the route and water on the map, the metrics, the
+// convergence chart, downloads, and the Bayesian colony beside the classic one.
+import { api, listAll } from "../api.js";
+import { convergenceChart } from "../charts.js";
+import { $, ask, on, state } from "../store.js";
+
+let map;
+
+async function loadPlans(selectId) {
+  const wanted = ask("plans");
+  const plans = await listAll(`/fields/${state.field.id}/plans`);
+  if (!wanted()) return;
+  state.plans = plans;
+  const select = $("plan-select");
+  select.textContent = "";
+  for (const p of plans) {
+    const option = new Option(`#${p.id} ${p.algorithm}, ${p.rounds} round(s), ${p.status}`, p.id);
+    select.append(option);
+  }
+  const done = plans.filter((p) => p.status === "done");
+  const id = selectId ?? done.at(-1)?.id;
+  if (id !== undefined) {
+    select.value = String(id);
+    await showPlan(id);
+  } else {
+    state.plan = null;
+    map.layers.routes = [];
+    map.setLayer("water", null);
+    for (const id of ["metrics", "convergence", "downloads", "round-select"]) $(id).textContent = "";
+    $("metrics").textContent = "No finished plan for this field yet.";
+    $("upload-mission").disabled = true;
+  }
+  compare(done);
+}
+
+async function showPlan(id) {
+  const wanted = ask("plan");
+  const plan = await api(`/plans/${id}`);
+  if (!wanted() || plan.field_id !== state.field?.id) return;
+  state.plan = plan;
+  const select = $("round-select");
+  select.textContent = "";
+  for (let k = 1; k <= (plan.results?.length ?? 0); k++) select.append(new Option(`round ${k}`, k));
+  state.round = 1;
+  map.marks.start = plan.start;
+  map.marks.target = plan.target;
+  showRound();
+}
+
+function showRound() {
+  const plan = state.plan;
+  const results = plan?.results;
+  $("upload-mission").disabled = !results || Boolean(state.rover?.recording);
+  if (!results) {
+    $("metrics").textContent = plan ? `Plan #${plan.id} is ${plan.status}.` : "";
+    return;
+  }
+  const r = results[state.round - 1];
+  map.layers.routes = [r.path, ...results.filter((_, k) => k !== state.round - 1).map((x) => x.path)];
+  const water = state.field.grid.map((row) => new Array(row.length).fill(0));
+  for (const s of r.irrigation) water[s.row][s.col] += s.litres;
+  map.setLayer("water", water);
+  const rows = [
+    ["length", `${r.length_m.toFixed(1)} m (${r.length.toFixed(1)} cells)`],
+    ["optimal", `${r.optimal_length_m.toFixed(1)} m`], ["ratio to optimal", r.ratio.toFixed(3)],
+    ["coverage this round", `${(100 * r.coverage).toFixed(1)} %`],
+    ["coverage in total", `${(100 * r.total_coverage).toFixed(1)} %`],
+    ["litres", r.litres.toFixed(1)], ["water saved", `${(100 * r.water_saved).toFixed(1)} %`],
+    ["refills", r.refills], ["iterations to converge", r.iterations_to_converge],
+  ];
+  const table = $("metrics");
+  table.textContent = "";
+  for (const [k, v] of rows) {
+    const tr = table.insertRow();
+    tr.insertCell().textContent = k;
+    tr.insertCell().textContent = v;
+  }
+  convergenceChart($("convergence"), r.convergence);
+  const base = `/api/plans/${plan.id}/rounds/${state.round}/export?format=`;
+  $("downloads").innerHTML = "";
+  for (const [fmt, label] of [["plan", "QGroundControl .plan"], ["waypoints", ".waypoints"], ["geojson", "GeoJSON"], ["kml", "KML"]]) {
+    const a = document.createElement("a");
+    a.href = base + fmt;
+    a.textContent = label;
+    a.setAttribute("download", "");
+    $("downloads").append(a);
+  }
+}
+
+function compare(done) {
+  const box = $("compare");
+  const last = (alg) => done.filter((p) => p.algorithm === alg).at(-1);
+  const bayes = last("bayes"), classic = last("classic");
+  box.textContent = "";
+  if (!bayes || !classic) return;
+  const wanted = ask("compare");
+  Promise.all([api(`/plans/${bayes.id}`), api(`/plans/${classic.id}`)]).then(([b, c]) => {
+    if (!wanted()) return;
+    const rounds = Math.min(b.results.length, c.results.length);
+    const table = document.createElement("table");
+    table.insertAdjacentHTML("beforeend", "<caption>Bayesian vs classic (same field)</caption><tr><th>round</th><th>length B / C</th><th>total coverage B / C</th></tr>");
+    for (let k = 0; k < rounds; k++) {
+      const tr = table.insertRow();
+      tr.insertCell().textContent = k + 1;
+      tr.insertCell().textContent = `${b.results[k].length.toFixed(1)} / ${c.results[k].length.toFixed(1)}`;
+      tr.insertCell().textContent = `${(100 * b.results[k].total_coverage).toFixed(1)} % / ${(100 * c.results[k].total_coverage).toFixed(1)} %`;
+    }
+    box.append(table);
+  }).catch((err) => { box.textContent = err.message; });
+}
+
+export function init(mapView) {
+  map = mapView;
+  $("plan-select").addEventListener("change", (e) => showPlan(Number(e.target.value)));
+  $("round-select").addEventListener("change", (e) => { state.round = Number(e.target.value); showRound(); });
+  on("field", () => loadPlans());
+  on("plan-finished", (id) => loadPlans(id));
+}

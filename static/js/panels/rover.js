@@ -1,0 +1,150 @@
+// The rover: its state as the server has it (every tab alike), mission upload with a
+// confirmation, start, stop, and the end of a mission with its cruise.
+import { api, say } from "../api.js";
+import { $, emit, state } from "../store.js";
+
+let map;
+
+function toGrid(lat, lon) {
+  const f = state.field;
+  const rad = Math.PI / 180;
+  const east = (lon - f.lon) * Math.cos(f.lat * rad) * 111320;
+  const north = (lat - f.lat) * 110574;
+  const t = f.rotation * rad;
+  const ge = east * Math.cos(t) - north * Math.sin(t);
+  const gn = east * Math.sin(t) + north * Math.cos(t);
+  return { row: -gn / f.cell_size, col: ge / f.cell_size };
+}
+
+function showRover(s) {
+  state.rover = s;
+  const dl = $("rover-state");
+  const items = [
+    ["link", s.connected ? `connected (${s.url})` : `not connected${s.error ? `: ${s.error}` : s.url ? ` (${s.url})` : ""}`],
+    ["position", s.lat != null ? `${s.lat.toFixed(6)}, ${s.lon.toFixed(6)}` : "-"],
+    ["heading", s.heading != null ? `${Math.round(s.heading)} deg` : "-"],
+    ["armed", s.armed ? "yes" : "no"], ["mode", s.mode ?? "-"],
+    ["battery", s.battery != null ? `${Math.round(s.battery)} %` : "-"],
+    ["pump", s.pump == null ? "-" : s.pump > 0 ? `on (${Math.round(100 * s.pump)} %)` : "off"],
+    ["mission", missionText(s)],
+  ];
+  if (s.lost_for_s) items.push(["lost for", `${Math.round(s.lost_for_s)} s`]);
+  dl.textContent = "";
+  for (const [k, v] of items) {
+    dl.append(Object.assign(document.createElement("dt"), { textContent: k }),
+              Object.assign(document.createElement("dd"), { textContent: v }));
+  }
+  if (state.field && s.lat != null) {
+    map.layers.rover = { ...toGrid(s.lat, s.lon), heading: s.heading };
+    map.draw();
+  }
+  $("mission-progress").max = s.parts || 1;
+  $("mission-progress").value = s.recording ? (s.part || 0) : 0;
+  // The mission as the server has it: a fresh page (another tab, a tablet) learns it here.
+  if (s.mission_id && (!state.mission || state.mission.id !== s.mission_id)) {
+    refreshMission(s.mission_id).catch(() => {});
+  }
+  const running = s.recording || (state.mission && state.mission.state === "running");
+  $("start-mission").disabled = !(state.mission && state.mission.state === "uploaded" && s.connected);
+  $("stop-mission").disabled = !running;
+  // One mission at a time: the server refuses an upload while one runs.
+  $("upload-mission").disabled = running || !state.plan?.results;
+  if (state.wasRecording && !s.recording && state.mission) awaitEnd(state.mission.id);
+  state.wasRecording = s.recording;
+}
+
+function missionText(s) {
+  if (!s.mission_id) return "none";
+  const part = s.parts ? `, part ${s.part ?? 0} of ${s.parts}` : "";
+  const hold = s.holding ? `, ${s.holding === "refill" ? "refilling" : "spraying standing"} ${Math.round(s.hold_left_s ?? 0)} s` : "";
+  return `#${s.mission_id}${s.recording ? " driving" : " uploaded"}${part}${hold}`;
+}
+
+async function refreshMission(id) {
+  state.mission = await api(`/missions/${id ?? state.mission.id}`);
+  const m = state.mission;
+  const why = m.reason ? ` (${m.reason})` : "";
+  $("mission-state").textContent = `Mission #${m.id}: ${m.state}${why}`;
+  return m;
+}
+
+async function awaitEnd(id) {
+  // The cruise is written when the vehicle says the mission ended: show it once it is.
+  for (let k = 0; k < 40; k++) {
+    const m = await refreshMission(id);
+    if (m.state !== "running") break;
+    await new Promise((r) => setTimeout(r, 250));
+  }
+  if (state.field) emit("cruise");
+  showRover(state.rover);
+}
+
+export async function watchRover() {
+  const first = await api("/rover");
+  showRover(first);
+  if (!first.url) return; // no rover link configured on this server
+  const source = new EventSource("/api/rover/events");
+  source.addEventListener("state", (e) => showRover(JSON.parse(e.data)));
+  source.onerror = () => {
+    source.close();
+    api("/rover").then(showRover).catch(() => {});
+  };
+}
+
+async function uploadMission() {
+  say($("rover-error"));
+  const plan = state.plan;
+  try {
+    const p = await api(`/plans/${plan.id}/rounds/${state.round}/mission/preview`);
+    const minutes = Math.max(1, Math.round(p.seconds / 60));
+    $("confirm-text").textContent = `Plan #${plan.id}, round ${state.round}: ${p.waypoints} waypoints (${p.count} mission items, ${p.stops} stops), ${p.distance_m.toFixed(0)} m, about ${minutes} min, ${p.litres.toFixed(1)} litres.`;
+    const dialog = $("confirm-upload");
+    dialog.returnValue = "";
+    dialog.showModal();
+    dialog.addEventListener("close", async () => {
+      if (dialog.returnValue !== "ok") return;
+      $("mission-state").textContent = "Uploading...";
+      try {
+        const m = await api(`/plans/${plan.id}/rounds/${state.round}/mission`, { method: "POST" });
+        state.mission = m;
+        $("mission-state").textContent = `Mission #${m.id} uploaded: ${m.count} items, read back and verified (checksum ${m.checksum}, ${(1000 * m.upload_seconds).toFixed(0)} ms).`;
+        showRover(await api("/rover"));
+      } catch (err) {
+        $("mission-state").textContent = "";
+        say($("rover-error"), err);
+      }
+    }, { once: true });
+  } catch (err) {
+    say($("rover-error"), err);
+  }
+}
+
+async function startMission() {
+  say($("rover-error"));
+  try {
+    state.mission = await api(`/missions/${state.mission.id}/start`, { method: "POST" });
+    $("mission-state").textContent = `Mission #${state.mission.id}: ${state.mission.state}`;
+  } catch (err) {
+    say($("rover-error"), err);
+  }
+}
+
+async function stopMission() {
+  say($("rover-error"));
+  try {
+    const id = (state.mission && state.mission.id) || state.rover.mission_id;
+    const m = await api(`/missions/${id}/stop`, { method: "POST" });
+    state.mission = m;
+    $("mission-state").textContent = `Mission #${m.id} stopped (${m.stop_method}).`;
+    if (state.field) emit("cruise");
+  } catch (err) {
+    say($("rover-error"), err);
+  }
+}
+
+export function init(mapView) {
+  map = mapView;
+  $("upload-mission").addEventListener("click", uploadMission);
+  $("start-mission").addEventListener("click", startMission);
+  $("stop-mission").addEventListener("click", stopMission);
+}

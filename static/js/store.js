@@ -1,0 +1,32 @@
+// The page's one store: what is selected, a ticket per kind of answer, and page events.
+
+export const $ = (id) => document.getElementById(id);
+
+export const state = {
+  field: null, plans: [], plan: null, round: 1, drought: null, readings: [],
+  pickNext: "start", rover: {}, mission: null, wasRecording: false,
+};
+
+/**
+ * A ticket for an answer: `const wanted = ask("plans")` before a request, and after it
+ * `if (!wanted()) return;`. A newer request of the same kind (another field selected,
+ * another plan chosen) makes older answers stale, so they never paint over newer ones.
+ */
+const asked = {};
+export function ask(kind) {
+  const n = (asked[kind] = (asked[kind] ?? 0) + 1);
+  return () => asked[kind] === n;
+}
+
+/**
+ * Page events, so panels need not import each other: "field" (a field was selected),
+ * "plan-finished" (a plan's job ended: its id), "cruise" (a cruise was recorded).
+ * `emit` resolves when every listener has.
+ */
+const listeners = {};
+export function on(name, listener) {
+  (listeners[name] ??= []).push(listener);
+}
+export function emit(name, ...args) {
+  return Promise.all((listeners[name] ?? []).map((listener) => listener(...args)));
+}
