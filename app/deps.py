@@ -1,4 +1,7 @@
-"""Dependencies injected into routes: settings, database session, auth, job backend."""
+"""Dependencies injected into routes: settings, database session, auth, job backend.
+
+Those that do no I/O are ``async def``: FastAPI runs a plain ``def`` dependency in its
+thread pool, a hop to another thread and back for nothing."""
 
 from __future__ import annotations
 
@@ -17,7 +20,7 @@ from app.jobs import JobBackend
 from app.work import CpuPool
 
 
-def get_settings_dep(request: Request) -> Settings:
+async def get_settings_dep(request: Request) -> Settings:
     settings: Settings = request.app.state.settings
     return settings
 
@@ -31,12 +34,12 @@ def get_session(request: Request) -> Iterator[Session]:
         yield session
 
 
-def get_jobs(request: Request) -> JobBackend:
+async def get_jobs(request: Request) -> JobBackend:
     backend: JobBackend = request.app.state.jobs
     return backend
 
 
-def get_cpu(request: Request) -> CpuPool:
+async def get_cpu(request: Request) -> CpuPool:
     pool: CpuPool = request.app.state.cpu
     return pool
 
@@ -56,7 +59,7 @@ bearer = HTTPBearer(
 )
 
 
-def require_token(
+async def require_token(
     settings: SettingsDep,
     credentials: Annotated[HTTPAuthorizationCredentials | None, Depends(bearer)] = None,
 ) -> None:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import gc
 import logging
 from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
@@ -21,6 +22,7 @@ from app.jobs.runner import LocalWorkerPool
 from app.migrate import upgrade_to_head
 from app.rover.link import LinkHooks, PumpWiring, RoverLink
 from app.rover.state import Sample
+from app.timing import ServerTiming
 from app.work import CpuPool
 
 log = logging.getLogger("fieldant")
@@ -118,6 +120,11 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         app.state.session_factory = factory
         app.state.jobs = pool
         app.state.cpu = cpu
+        # What exists now (modules, the app, pools, the link) lives as long as the server:
+        # kept out of the collector's sight, a full collection stalls every request in
+        # flight for less (measured under the load test: up to 64 ms a collection).
+        gc.collect()
+        gc.freeze()
         try:
             yield
         finally:
@@ -140,6 +147,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     install_handlers(app)
     form_room = 64 * 1024  # multipart headers and form fields around the file
     app.add_middleware(BodyLimit, limit_bytes=int(settings.max_upload_mb * 2**20) + form_room)
+    app.add_middleware(ServerTiming)  # outermost: the whole of the server's time
     app.include_router(api_router)
     install_fallback(app)
     app.openapi = lambda: openapi_with_errors(app)  # type: ignore[method-assign]

@@ -13,7 +13,7 @@ from app.services.paging import Window
 MAX_LIMIT = 1000
 
 
-def window(
+async def window(
     offset: Annotated[int, Query(ge=0, le=2**31 - 1, description="items to skip")] = 0,
     limit: Annotated[int, Query(ge=1, le=MAX_LIMIT, description="items in the page")] = 100,
 ) -> Window:

@@ -75,7 +75,7 @@ async def upload_readings_csv(
     return _stored(response, field_id, stored)
 
 
-def reading_filter(
+async def reading_filter(
     since: Annotated[Instant | None, Query(description="measured at or after (ISO 8601)")] = None,
     until: Annotated[Instant | None, Query(description="measured at or before")] = None,
     sensor_id: Annotated[str | None, Query(max_length=100)] = None,

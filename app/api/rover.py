@@ -20,7 +20,7 @@ router = APIRouter(tags=["rover"])
 
 
 @router.get("/rover", response_model=RoverStateRead)
-def rover_state(request: Request) -> dict[str, Any]:
+async def rover_state(request: Request) -> dict[str, Any]:
     """Link, position, heading, mode, battery, pump, sensor, mission progress and stops."""
     link: RoverLink | None = request.app.state.rover
     if link is None:

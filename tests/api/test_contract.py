@@ -72,3 +72,10 @@ def test_lists_come_in_pages_that_link_to_the_next(client: TestClient) -> None:
     assert seen == ids and page["offset"] == 4
     r = client.get("/api/fields", params={"limit": 1001})
     assert r.status_code == 422 and r.json()["errors"][0]["loc"] == ["query", "limit"]
+
+
+def test_every_response_says_the_servers_own_time(client: TestClient) -> None:
+    for path in ("/api/fields", "/api/nowhere", "/"):
+        timing = client.get(path).headers["server-timing"]
+        name, duration = timing.split(";dur=")
+        assert name == "app" and 0.0 <= float(duration) < 10_000.0

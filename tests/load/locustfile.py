@@ -43,9 +43,12 @@ class Dashboard(FastHttpUser):
     )
 
     def on_start(self) -> None:
-        # Dashboards opened at different moments: not all 50 reading in the same instant.
+        # Dashboards opened at different moments: not all 50 reading in the same instant,
+        # nor all the same read in the same second (each starts at its own point of the
+        # cycle; in step, the 50 read the 265 KB plan in one second out of seven).
         gevent.sleep(random.random())
-        self._next = itertools.cycle(self.paths)
+        start = random.randrange(len(self.paths))
+        self._next = itertools.islice(itertools.cycle(self.paths), start, None)
 
     @task
     def read(self) -> None:

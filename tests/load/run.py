@@ -90,12 +90,14 @@ class Followers:
 class Probe:
     """One more client reading the dashboard's heaviest reads in turn every 0.1 s, timed
     in this process: locust's own times on these 2-core machines carry tens of
-    milliseconds of its own scheduling (5 users: 20-50 ms where this probe saw 5 ms)."""
+    milliseconds of its own scheduling (5 users: 20-50 ms where this probe saw 5 ms).
+    It also keeps the server's own time of each read (its ``Server-Timing`` header)."""
 
     def __init__(self, url: str, paths: list[str]) -> None:
         self.url, self.paths = url, paths
         self.times: list[float] = []
         self.by_path: dict[str, list[float]] = {path: [] for path in paths}
+        self.server: list[float] = []
         self.failed = 0
         self.stop = threading.Event()
         self.thread = threading.Thread(target=self._run, daemon=True)
@@ -107,7 +109,10 @@ class Probe:
                     return
                 began = time.perf_counter()
                 try:
-                    ok = c.get(path).status_code == 200
+                    response = c.get(path)
+                    ok = response.status_code == 200
+                    timing = response.headers.get("server-timing", "dur=nan")
+                    self.server.append(float(timing.split("dur=")[1]) / 1000)
                 except httpx.HTTPError:
                     ok = False
                 self.times.append(time.perf_counter() - began)
@@ -115,8 +120,12 @@ class Probe:
                 self.failed += not ok
 
     def row(self, phase: str, seconds: int, path: str | None = None) -> dict[str, Any]:
-        """Percentiles over every probe (or over one ``path``'s)."""
-        times = self.times if path is None else self.by_path[path]
+        """Percentiles over every probe (or over one ``path``'s, or ``path="server"``:
+        the server's own time of every probe)."""
+        if path == "server":
+            times = self.server
+        else:
+            times = self.times if path is None else self.by_path[path]
         t = sorted(times) or [0.0]
 
         def q(f: float) -> float:
@@ -135,7 +144,7 @@ class Probe:
         }
 
     def rows(self, phase: str, seconds: int, by_path: bool) -> list[dict[str, Any]]:
-        paths = list(self.by_path) if by_path else []
+        paths = ["server", *self.by_path] if by_path else ["server"]
         return [self.row(phase, seconds)] + [self.row(phase, seconds, p) for p in paths]
 
     def __enter__(self) -> Probe:
