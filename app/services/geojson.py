@@ -20,10 +20,11 @@ from shapely.geometry import shape
 from shapely.geometry.base import BaseGeometry
 
 from app.errors import InvalidInput
+from app.limits import LIMITS
 from planner import CROP, GROUND, OBSTACLE, ROAD, WATER
 
 KINDS = {"crop": CROP, "road": ROAD, "water": WATER, "obstacle": OBSTACLE}
-MAX_CELLS = 1000
+MAX_CELLS = LIMITS.side  # a field's rows or columns
 # Bounds on the work one upload may ask for (shapely parses and unions them all).
 MAX_FEATURES = 10_000
 MAX_VERTICES = 200_000
