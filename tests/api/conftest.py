@@ -10,10 +10,9 @@ import pytest
 from fastapi.testclient import TestClient
 
 from app.config import Settings
-from app.main import create_app
 from tests import pg
 
-from .helpers import TOKEN
+from .helpers import TOKEN, client_for
 
 
 @pytest.fixture(scope="session")
@@ -49,6 +48,26 @@ def settings(tmp_path: Path, database_url: str) -> Settings:
 
 @pytest.fixture
 def client(settings: Settings) -> Iterator[TestClient]:
-    with TestClient(create_app(settings)) as c:
-        c.headers["Authorization"] = f"Bearer {TOKEN}"
+    with client_for(settings) as c:
         yield c
+
+
+@pytest.fixture(scope="module")
+def module_settings(
+    tmp_path_factory: pytest.TempPathFactory, database_server: str | None
+) -> Settings:
+    """Settings for the tests of one module that share one app (they need no isolation
+    from each other: each starting its own app and workers cost a second a test)."""
+    data = tmp_path_factory.mktemp("module")
+    return Settings(
+        data_dir=data,
+        database_url=(
+            pg.fresh_database(database_server)
+            if database_server
+            else f"sqlite:///{data / 'fieldant.db'}"
+        ),
+        workers=1,
+        demo_field=False,
+        api_token=TOKEN,
+        rover_url=None,
+    )

@@ -11,29 +11,15 @@ import pytest
 from fastapi.testclient import TestClient
 
 from app.config import Settings
-from app.main import create_app
-from tests import pg
 
-from .helpers import FARM, TOKEN
+from .helpers import FARM, client_for
 
 FAR_FUTURE = "9999-12-31T23:00-05:00"  # valid ISO 8601, but year 10000 in UTC
 
 
 @pytest.fixture(scope="module")
-def api(
-    tmp_path_factory: pytest.TempPathFactory, database_server: str | None
-) -> Iterator[TestClient]:
-    settings = Settings(
-        data_dir=tmp_path_factory.mktemp("hostile"),
-        database_url=pg.fresh_database(database_server) if database_server else None,
-        workers=1,
-        demo_field=False,
-        api_token=TOKEN,
-        rover_url=None,
-        max_upload_mb=1,
-    )
-    with TestClient(create_app(settings)) as c:
-        c.headers["Authorization"] = f"Bearer {TOKEN}"
+def api(module_settings: Settings) -> Iterator[TestClient]:
+    with client_for(module_settings, max_upload_mb=1) as c:
         yield c
 
 

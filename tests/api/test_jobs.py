@@ -2,13 +2,13 @@ import json
 import os
 import signal
 import time
-from pathlib import Path
 
 from fastapi.testclient import TestClient
 
+from app.config import Settings
 from tests.waiting import wait_job
 
-from .helpers import make_field
+from .helpers import client_for, make_field
 
 LONG = {
     "start": [0, 0],
@@ -151,26 +151,8 @@ def test_a_worker_whose_job_was_claimed_again_stops_and_writes_nothing(
     assert client.get(f"/api/plans/{plan['id']}").json()["results"] in (None, [])
 
 
-def test_a_job_over_the_time_limit_is_stopped_and_says_why(
-    tmp_path: Path, database_url: str
-) -> None:
-    from app.config import Settings
-    from app.main import create_app
-
-    from .helpers import TOKEN
-
-    settings = Settings(
-        data_dir=tmp_path,
-        database_url=database_url,
-        workers=1,
-        demo_field=False,
-        api_token=TOKEN,
-        rover_url=None,
-        max_plan_work=1e15,
-        job_timeout_s=2.0,
-    )
-    with TestClient(create_app(settings)) as c:
-        c.headers["Authorization"] = f"Bearer {TOKEN}"
+def test_a_job_over_the_time_limit_is_stopped_and_says_why(settings: Settings) -> None:
+    with client_for(settings, workers=1, job_timeout_s=2.0) as c:
         f = make_field(c, grid=["." * 60] * 60)
         job = c.post(f"/api/fields/{f['id']}/plans", json=LONG).json()["job"]
         began = time.monotonic()
@@ -179,26 +161,9 @@ def test_a_job_over_the_time_limit_is_stopped_and_says_why(
         assert time.monotonic() - began < 10
 
 
-def test_a_job_over_the_memory_limit_is_stopped_and_says_why(
-    tmp_path: Path, database_url: str
-) -> None:
-    from app.config import Settings
-    from app.main import create_app
-
-    from .helpers import TOKEN
-
+def test_a_job_over_the_memory_limit_is_stopped_and_says_why(settings: Settings) -> None:
     # A worker holds the planner's libraries (numpy, scipy, numba): far over 5 MB.
-    settings = Settings(
-        data_dir=tmp_path,
-        database_url=database_url,
-        workers=1,
-        demo_field=False,
-        api_token=TOKEN,
-        rover_url=None,
-        job_memory_mb=5.0,
-    )
-    with TestClient(create_app(settings)) as c:
-        c.headers["Authorization"] = f"Bearer {TOKEN}"
+    with client_for(settings, workers=1, job_memory_mb=5.0) as c:
         f = make_field(c, grid=["." * 60] * 60)
         job = c.post(f"/api/fields/{f['id']}/plans", json=LONG).json()["job"]
         done = wait_job(c, job["id"], timeout=30)

@@ -1,9 +1,27 @@
 """Bad input of every shape gets a 4xx with a message, never a 500, and stores nothing."""
 
+from collections.abc import Iterator
+from typing import Any
+
 import pytest
 from fastapi.testclient import TestClient
 
-from .helpers import make_field
+from app.config import Settings
+
+from .helpers import client_for, make_field
+
+
+@pytest.fixture(scope="module")
+def client(module_settings: Settings) -> Iterator[TestClient]:
+    """One app for the module: what a case stores would show in every later case."""
+    with client_for(module_settings) as c:
+        yield c
+
+
+@pytest.fixture(scope="module")
+def f(client: TestClient) -> dict[str, Any]:
+    return make_field(client)
+
 
 BODIES = [
     b"{not json",
@@ -28,8 +46,9 @@ POSTS = ["/api/fields", "/api/fields/{f}/plans", "/api/fields/{f}/readings"]
 
 @pytest.mark.parametrize("body", BODIES)
 @pytest.mark.parametrize("url", POSTS)
-def test_garbage_bodies_are_4xx(client: TestClient, url: str, body: bytes) -> None:
-    f = make_field(client)
+def test_garbage_bodies_are_4xx(
+    client: TestClient, f: dict[str, Any], url: str, body: bytes
+) -> None:
     r = client.post(
         url.format(f=f["id"]), content=body, headers={"Content-Type": "application/json"}
     )
@@ -48,14 +67,13 @@ def test_garbage_bodies_are_4xx(client: TestClient, url: str, body: bytes) -> No
         "/api/fields/99999999999999999999999",
         "/api/plans/1/rounds/x/export",
         "/api/plans/1/rounds/1/export?format=exe",
-        "/api/fields/1/readings?since=yesterday",
-        "/api/fields/1/readings?limit=0",
+        "/api/fields/{f}/readings?since=yesterday",
+        "/api/fields/{f}/readings?limit=0",
         "/api/jobs/0/events",
         "/api/missions/7",
     ],
 )
-def test_bad_urls_are_4xx(client: TestClient, url: str) -> None:
-    make_field(client)
-    r = client.get(url)
+def test_bad_urls_are_4xx(client: TestClient, f: dict[str, Any], url: str) -> None:
+    r = client.get(url.format(f=f["id"]))
     assert 400 <= r.status_code < 500, (r.status_code, r.text)
     assert r.json()["detail"]

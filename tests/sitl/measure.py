@@ -30,6 +30,7 @@ from planner import GeoReference, irrigated_mask, load_map, parse_text
 from tests.server import ROOT, Server
 from tests.sitl import test_px4_rover as sitl_test
 from tests.sitl.px4 import stack
+from tests.waiting import wait_for
 
 LAT0, LON0 = 20.0586, 110.3238
 
@@ -126,12 +127,12 @@ def _drive(
     plan = api.post(
         f"/api/fields/{field['id']}/plans", json={"start": list(start), "target": list(target)}
     ).json()
-    sitl_test.wait_for(
+    wait_for(
         lambda: api.get(f"/api/jobs/{plan['job']['id']}").json()["state"] == "done", 600, "plan"
     )
     plan_s = time.monotonic() - planned_at
     result = api.get(f"/api/plans/{plan['id']}").json()["results"][0]
-    sitl_test.wait_for(lambda: sitl_test.ready(api), 120, "PX4's link, GPS fix and home")
+    wait_for(lambda: sitl_test.ready(api), 120, "PX4's link, GPS fix and home")
     up = api.post(f"/api/plans/{plan['id']}/rounds/1/mission")
     if up.status_code != 201:
         raise SystemExit(f"upload refused: {up.status_code} {up.text}")
@@ -149,7 +150,7 @@ def _drive(
             m = api.get(f"/api/missions/{mission['id']}").json()
             return m if m["state"] != "running" else None
 
-        done = sitl_test.wait_for(finished, 120 + 3 * mission["seconds"], "the mission to end")
+        done = wait_for(finished, 120 + 3 * mission["seconds"], "the mission to end")
         driven_s = time.monotonic() - began
     cruise = next(
         c

@@ -19,6 +19,7 @@ import pytest
 
 from planner import GeoReference, drought_truth, irrigated_mask, parse_text
 from planner.clearance import clearance_at
+from tests.waiting import wait_for
 
 from .px4 import Px4, build_dir, stack
 
@@ -42,16 +43,6 @@ FIELD = [
 START, TARGET = (6, 5), (1, 14)
 LAT0, LON0 = 20.0586, 110.3238
 INSTANCE = 3
-
-
-def wait_for(predicate, timeout: float, what: str, every: float = 0.2):  # type: ignore[no-untyped-def]
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        value = predicate()
-        if value:
-            return value
-        time.sleep(every)
-    pytest.fail(f"timed out after {timeout} s waiting for {what}")
 
 
 @pytest.fixture(scope="module")
