@@ -43,7 +43,7 @@ from planner.errors import (
     SearchError,
     TurnError,
 )
-from planner.georef import GeoReference
+from planner.georef import GeoReference, Locator
 from planner.grid import (
     CROP,
     GROUND,
@@ -80,6 +80,7 @@ __all__ = [
     "GeoReference",
     "IrrigationParams",
     "IrrigationPlan",
+    "Locator",
     "MapFormatError",
     "NoPathError",
     "ParameterError",

@@ -19,7 +19,24 @@ from pyproj import Transformer
 
 from planner.errors import ParameterError
 
-__all__ = ["GeoReference"]
+__all__ = ["GeoReference", "Locator"]
+
+
+@dataclass(frozen=True)
+class Locator:
+    """`GeoReference.latlon_to_grid` made linear about one point, for a client that has
+    no projection library (the dashboard places the rover with it):
+    ``row = row0 + drow_dlat * (lat - lat0) + drow_dlon * (lon - lon0)``, ``col`` alike.
+    """
+
+    lat0: float
+    lon0: float
+    row0: float
+    drow_dlat: float
+    drow_dlon: float
+    col0: float
+    dcol_dlat: float
+    dcol_dlon: float
 
 
 @dataclass(frozen=True)
@@ -98,3 +115,31 @@ class GeoReference:
         """The (row, col) of the cell each point falls in (may lie outside the grid)."""
         rows, cols = self.latlon_to_grid(lat, lon)
         return np.floor(rows).astype(np.int64), np.floor(cols).astype(np.int64)
+
+    def locator(self, row: float, col: float) -> Locator:
+        """`latlon_to_grid` linearised at grid point ``(row, col)`` (fractional cells).
+
+        Parameters
+        ----------
+        row, col : float
+            Where the linear map is exact: a field's centre keeps it within a few
+            centimetres of the projection across a kilometre.
+
+        Returns
+        -------
+        Locator
+            The point's latitude and longitude and the map's coefficients.
+        """
+        lat0, lon0 = (float(v[0]) for v in self.cell_to_latlon([row - 0.5], [col - 0.5]))
+        step = 1e-5  # degrees: about a metre, far above the projection's rounding
+        rows, cols = self.latlon_to_grid([lat0, lat0 + step, lat0], [lon0, lon0, lon0 + step])
+        return Locator(
+            lat0=lat0,
+            lon0=lon0,
+            row0=float(rows[0]),
+            drow_dlat=float(rows[1] - rows[0]) / step,
+            drow_dlon=float(rows[2] - rows[0]) / step,
+            col0=float(cols[0]),
+            dcol_dlat=float(cols[1] - cols[0]) / step,
+            dcol_dlon=float(cols[2] - cols[0]) / step,
+        )

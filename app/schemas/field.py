@@ -5,7 +5,7 @@ from typing import Annotated
 
 from pydantic import Field, model_validator
 
-from app.schemas.common import DEFAULT_LAT, DEFAULT_LON, Latitude, Longitude, Number, Strict
+from app.schemas.common import DEFAULT_LAT, DEFAULT_LON, Latitude, Longitude, Number, Read, Strict
 
 Name = Annotated[str, Field(min_length=1, max_length=200)]
 CellSize = Annotated[float, Number, Field(gt=0, le=1000, description="cell edge in metres")]
@@ -55,6 +55,22 @@ class FieldRead(FieldBase):
     created_at: datetime
 
 
+class Locator(Read):
+    """Latitude/longitude to grid coordinates, linear about the field's centre (within a
+    few centimetres across a kilometre): ``row = row0 + drow_dlat * (lat - lat0) +
+    drow_dlon * (lon - lon0)``, ``col`` alike; cell (r, c) covers [r, r+1) x [c, c+1)."""
+
+    lat0: float
+    lon0: float
+    row0: float
+    drow_dlat: float
+    drow_dlon: float
+    col0: float
+    dcol_dlat: float
+    dcol_dlon: float
+
+
 class FieldDetail(FieldRead):
     grid: list[str]
     counts: dict[str, int]
+    locator: Locator

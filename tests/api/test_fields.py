@@ -10,7 +10,7 @@ from PIL import Image
 
 from app.config import Settings
 from app.main import create_app
-from planner import TERRAIN_COLOURS
+from planner import TERRAIN_COLOURS, GeoReference
 
 from .helpers import FARM, TOKEN, make_field
 
@@ -252,3 +252,20 @@ def test_unknown_ids_are_404(client: TestClient) -> None:
     for url in ("/api/fields/99", "/api/plans/99", "/api/jobs/99", "/api/fields/99/readings"):
         r = client.get(url)
         assert r.status_code == 404 and "99 does not exist" in r.json()["detail"]
+
+
+def test_a_fields_locator_places_points_as_its_geo_reference_does(client: TestClient) -> None:
+    """The dashboard places the rover with the field's linear locator: across a rotated
+    750 x 1000 m field at 61.5 degrees north it agrees with the projection to 6 cm."""
+    body = {"name": "big", "grid": ["c" * 400] * 300, "cell_size": 2.5, "rotation": 33.0}
+    f = client.post("/api/fields", json={**body, "lat": 61.5, "lon": 24.0}).json()
+    loc = f["locator"]
+    g = GeoReference(f["lat"], f["lon"], f["cell_size"], f["rotation"])
+    rows, cols = (a.ravel() for a in np.meshgrid([0.0, 150, 299.9], [0.0, 200, 399.9]))
+    lat, lon = g.cell_to_latlon(rows - 0.5, cols - 0.5)
+    dlat, dlon = lat - loc["lat0"], lon - loc["lon0"]
+    row = loc["row0"] + loc["drow_dlat"] * dlat + loc["drow_dlon"] * dlon
+    col = loc["col0"] + loc["dcol_dlat"] * dlat + loc["dcol_dlon"] * dlon
+    metres = np.hypot(row - rows, col - cols) * f["cell_size"]
+    assert metres.max() < 0.06, metres
+    assert metres[4] < 0.001  # exact at the centre (150, 200)

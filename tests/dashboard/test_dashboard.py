@@ -8,6 +8,7 @@ from typing import Any
 import httpx
 import pytest
 
+from planner import GeoReference
 from tests.data import FARM, FARM_TARGET
 
 from .conftest import START, TOKEN, shot
@@ -109,6 +110,12 @@ def test_map_to_plan_to_rover_to_recorded_cruise(
         f"JSON.stringify(window.fieldantMap.layers.rover) !== {before!r}", timeout=10_000
     )
     shot(page, "rover-driving")
+    # The marker stands where the server's geo-reference puts the rover's position.
+    marker = page.evaluate("window.fieldantMap.layers.rover")
+    field = httpx.get(f"{stack['url']}/api/fields").json()["items"][-1]
+    georef = GeoReference(field["lat"], field["lon"], field["cell_size"], field["rotation"])
+    row, col = georef.latlon_to_grid([marker["lat"]], [marker["lon"]])
+    assert abs(marker["row"] - row[0]) < 0.01 and abs(marker["col"] - col[0]) < 0.01, marker
     # A page opened while the mission runs (another tab, a tablet) can stop it, and
     # cannot upload another.
     other = page.context.new_page()

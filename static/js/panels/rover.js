@@ -6,14 +6,13 @@ import { $, emit, state } from "../store.js";
 let map;
 
 function toGrid(lat, lon) {
-  const f = state.field;
-  const rad = Math.PI / 180;
-  const east = (lon - f.lon) * Math.cos(f.lat * rad) * 111320;
-  const north = (lat - f.lat) * 110574;
-  const t = f.rotation * rad;
-  const ge = east * Math.cos(t) - north * Math.sin(t);
-  const gn = east * Math.sin(t) + north * Math.cos(t);
-  return { row: -gn / f.cell_size, col: ge / f.cell_size };
+  // The server's geo-reference, linear about the field's centre (FieldDetail.locator).
+  const l = state.field.locator;
+  const dlat = lat - l.lat0, dlon = lon - l.lon0;
+  return {
+    row: l.row0 + l.drow_dlat * dlat + l.drow_dlon * dlon,
+    col: l.col0 + l.dcol_dlat * dlat + l.dcol_dlon * dlon,
+  };
 }
 
 function showRover(s) {
@@ -35,7 +34,7 @@ function showRover(s) {
               Object.assign(document.createElement("dd"), { textContent: v }));
   }
   if (state.field && s.lat != null) {
-    map.layers.rover = { ...toGrid(s.lat, s.lon), heading: s.heading };
+    map.layers.rover = { ...toGrid(s.lat, s.lon), heading: s.heading, lat: s.lat, lon: s.lon };
     map.draw();
   }
   $("mission-progress").max = s.parts || 1;
