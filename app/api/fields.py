@@ -1,6 +1,5 @@
 from __future__ import annotations
 
-import dataclasses
 from typing import Annotated, Any
 
 from fastapi import APIRouter, File, Form, Query, Request, Response, UploadFile, status
@@ -21,13 +20,12 @@ router = APIRouter(prefix="/fields", tags=["fields"])
 
 
 def _detail(field: Field) -> FieldDetail:
-    centre = fields.georef_of(field).locator(field.rows / 2, field.cols / 2)
     return FieldDetail.model_validate(
         {
             **FieldRead.model_validate(field).model_dump(),
             "grid": field.terrain.split("\n"),
             "counts": fields.counts(field),
-            "locator": dataclasses.asdict(centre),
+            "locator": fields.locator_of(field),
         }
     )
 

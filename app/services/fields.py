@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+import functools
 from collections.abc import Sequence
 
 import numpy as np
@@ -121,6 +123,17 @@ def grid_of(field: Field) -> FieldGrid:
 
 def georef_of(field: Field) -> GeoReference:
     return GeoReference(field.lat, field.lon, field.cell_size, field.rotation)
+
+
+def locator_of(field: Field) -> dict[str, float]:
+    """The field's `planner.Locator` (about its centre), as the field's detail carries it."""
+    return _locator(georef_of(field), field.rows, field.cols)
+
+
+@functools.lru_cache(maxsize=256)
+def _locator(georef: GeoReference, rows: int, cols: int) -> dict[str, float]:
+    # Kept: a geo-reference builds its projection (pyproj) anew, ~15 ms a field's read.
+    return dataclasses.asdict(georef.locator(rows / 2, cols / 2))
 
 
 def counts(field: Field) -> dict[str, int]:

@@ -27,5 +27,8 @@ def test_dashboards_sensors_plans_and_followers_at_once_all_succeed() -> None:
     assert upload["count"] >= 4 and upload["failed"] == 0
     follow = rows[-1]
     assert follow["failed"] == 0 and follow["events"] > 0
-    assert follow["jobs_running_at_end"] == 2  # the plans really ran beside the load
-    assert follow["readings_stored"] == follow["readings_acknowledged"] > 0
+    # The plans ran beside the load (the followers' events are their progress), none failed.
+    assert follow["job_errors"] == [] and follow["plans_ended"] == follow["plans_done"]
+    # None lost; at most the uploads in flight when locust stopped stored without an answer.
+    acknowledged, stored = follow["readings_acknowledged"], follow["readings_stored"]
+    assert 0 < acknowledged <= stored <= acknowledged + 4 * 200

@@ -11,10 +11,11 @@ from __future__ import annotations
 import itertools
 import os
 import random
+import time
 from datetime import UTC, datetime, timedelta
 
 import gevent
-from locust import FastHttpUser, HttpUser, constant_pacing, task
+from locust import FastHttpUser, HttpUser, task
 
 FIELD = os.environ.get("FIELDANT_LOAD_FIELD", "1")
 PLAN = os.environ.get("FIELDANT_LOAD_PLAN", "1")
@@ -31,7 +32,6 @@ class Dashboard(FastHttpUser):
     """A dashboard open on the field: one read a second, cycling through the page's reads."""
 
     fixed_count = int(os.environ.get("FIELDANT_LOAD_READERS", "50"))
-    wait_time = constant_pacing(1.0)
     paths = (
         "/api/fields",
         f"/api/fields/{FIELD}",
@@ -43,12 +43,18 @@ class Dashboard(FastHttpUser):
     )
 
     def on_start(self) -> None:
-        # Dashboards opened at different moments: not all 50 reading in the same instant,
-        # nor all the same read in the same second (each starts at its own point of the
-        # cycle; in step, the 50 read the 265 KB plan in one second out of seven).
-        gevent.sleep(random.random())
+        # Dashboards opened at different moments: each reads at its own instant of the
+        # second, and starts at its own point of the cycle. With locust's
+        # constant_pacing and a random first sleep, the server saw 93 % of the reads
+        # arrive in the same 100 ms of every second (85 % less than 2 ms apart).
+        self._phase = random.random()
         start = random.randrange(len(self.paths))
         self._next = itertools.islice(itertools.cycle(self.paths), start, None)
+        gevent.sleep(self.wait_time())  # the first read too
+
+    def wait_time(self) -> float:
+        """Until this dashboard's next instant (its phase, once a second)."""
+        return (self._phase - time.time()) % 1.0 or 1.0
 
     @task
     def read(self) -> None:
@@ -60,7 +66,14 @@ class Sensor(HttpUser):
     """A probe gateway uploading a CSV of readings every 5 s (``ROWS`` rows, new times)."""
 
     fixed_count = int(os.environ.get("FIELDANT_LOAD_UPLOADERS", "20"))
-    wait_time = constant_pacing(5.0)
+
+    def on_start(self) -> None:
+        self._phase = 5.0 * random.random()  # gateways do not all upload at once
+        gevent.sleep(self.wait_time())
+
+    def wait_time(self) -> float:
+        """Until this gateway's next instant (its phase, every 5 s)."""
+        return (self._phase - time.time()) % 5.0 or 5.0
 
     @task
     def upload(self) -> None:

@@ -7,8 +7,8 @@ of ``--seconds`` each with locust (``tests/load/locustfile.py``):
 
 * ``quiet``: ``--readers`` dashboards, one read a second each, nothing else running;
 * ``busy``: the same, and ``--uploaders`` sensors uploading a CSV of 200 readings every
-  5 s, two plans running (one per job worker) and ``--followers`` clients following
-  their event streams.
+  5 s, two plans running (one per job worker; another as one ends) and ``--followers``
+  clients following their event streams.
 
 It prints one row per phase and kind of request (count, failures, throughput, p50, p95,
 p99, max; ``probe`` is one more client's heaviest reads timed here, see `Probe`), the
@@ -47,34 +47,79 @@ ENDS = {"start": list(FARM.start or (0, 0)), "target": list(FARM.target or (0, 0
 LONG_PLAN = {**ENDS, "rounds": 5, "colony": {"ants": 500, "iterations": 1000}}
 
 
-class Followers:
-    """Clients following jobs' event streams to their end, counting events and errors."""
+class Planners:
+    """Keeps ``n`` plans running on the field: a plan that ends is followed by another
+    (a long plan's colony may converge and end early, leaving the server unloaded)."""
 
-    def __init__(self, url: str, jobs: list[int], n: int) -> None:
-        self.url, self.jobs = url, jobs
+    def __init__(self, api: httpx.Client, field_id: int, n: int = 2) -> None:
+        self.api, self.field_id = api, field_id
+        self.lock = threading.Lock()
+        self.jobs = [self._submit() for _ in range(n)]
+        self.ended: list[dict[str, Any]] = []
+        self.stop = threading.Event()
+        self.thread = threading.Thread(target=self._run, daemon=True)
+
+    def _submit(self) -> int:
+        url = f"/api/fields/{self.field_id}/plans"
+        return int(self.api.post(url, json=LONG_PLAN).json()["job"]["id"])
+
+    def current(self, slot: int) -> int:
+        with self.lock:
+            return self.jobs[slot % len(self.jobs)]
+
+    def _run(self) -> None:
+        while not self.stop.wait(0.5):
+            for slot, job in enumerate(list(self.jobs)):
+                state = self.api.get(f"/api/jobs/{job}").json()
+                if state["state"] in ("done", "failed", "cancelled"):
+                    self.ended.append(state)
+                    with self.lock:
+                        self.jobs[slot] = self._submit()
+
+    def __enter__(self) -> Planners:
+        self.thread.start()
+        return self
+
+    def __exit__(self, *_: object) -> None:
+        self.stop.set()
+        self.thread.join(timeout=40)
+        for job in self.jobs:
+            self.api.post(f"/api/jobs/{job}/cancel")
+
+
+class Followers:
+    """Clients following the running plans' event streams, each to its end and on to the
+    next plan, counting events and errors."""
+
+    def __init__(self, url: str, planners: Planners, n: int) -> None:
+        self.url, self.planners = url, planners
         self.events = self.errors = 0
         self.lock = threading.Lock()
         self.stop = threading.Event()
         self.threads = [
-            threading.Thread(target=self._run, args=(jobs[k % len(jobs)],), daemon=True)
-            for k in range(n)
+            threading.Thread(target=self._run, args=(k,), daemon=True) for k in range(n)
         ]
 
-    def _run(self, job: int) -> None:
-        try:
-            with httpx.Client(base_url=self.url, timeout=30) as c:
-                with c.stream("GET", f"/api/jobs/{job}/events") as r:
-                    if r.status_code != 200:
-                        raise RuntimeError(r.status_code)
-                    for line in r.iter_lines():
-                        if line.startswith("event:"):
-                            with self.lock:
-                                self.events += 1
-                        if self.stop.is_set():
-                            return
-        except (httpx.HTTPError, RuntimeError):
-            with self.lock:
-                self.errors += 1
+    def _run(self, slot: int) -> None:
+        while not self.stop.is_set():
+            try:
+                self._follow(self.planners.current(slot))
+            except (httpx.HTTPError, RuntimeError):
+                with self.lock:
+                    self.errors += 1
+                return
+
+    def _follow(self, job: int) -> None:
+        with httpx.Client(base_url=self.url, timeout=30) as c:
+            with c.stream("GET", f"/api/jobs/{job}/events") as r:
+                if r.status_code != 200:
+                    raise RuntimeError(r.status_code)
+                for line in r.iter_lines():
+                    if line.startswith("event:"):
+                        with self.lock:
+                            self.events += 1
+                    if self.stop.is_set():
+                        return
 
     def __enter__(self) -> Followers:
         for t in self.threads:
@@ -262,14 +307,11 @@ def measure(
                 out += [{"phase": "quiet", **r} for r in rows(quiet, seconds)]
                 out += probe.rows("quiet", seconds, by_path)
                 before = api.get(f"/api/fields/{field['id']}/readings?limit=1").json()["total"]
-                jobs = [
-                    api.post(f"/api/fields/{field['id']}/plans", json=LONG_PLAN).json()["job"]["id"]
-                    for _ in range(2)
-                ]
                 busy = work / "busy"
                 busy.mkdir()
                 with (
-                    Followers(server.url, jobs, followers) as crowd,
+                    Planners(api, field["id"]) as planners,
+                    Followers(server.url, planners, followers) as crowd,
                     Probe(server.url, heavy) as probe,
                 ):
                     locust(
@@ -283,9 +325,8 @@ def measure(
                         seconds,
                         busy,
                     )
-                states = [api.get(f"/api/jobs/{j}").json()["state"] for j in jobs]
-                for j in jobs:
-                    api.post(f"/api/jobs/{j}/cancel")
+                states = [j["state"] for j in planners.ended]
+                errors = [j["error"] for j in planners.ended if j.get("error")]
                 busy_rows = rows(busy, seconds)
                 after = api.get(f"/api/fields/{field['id']}/readings?limit=1").json()["total"]
                 uploads = [r for r in busy_rows if r["request"] == "upload"]
@@ -299,7 +340,9 @@ def measure(
                         "count": followers,
                         "failed": crowd.errors,
                         "events": crowd.events,
-                        "jobs_running_at_end": states.count("running"),
+                        "plans_ended": len(states),
+                        "plans_done": states.count("done"),
+                        "job_errors": errors,
                         "readings_stored": after - before,
                         "readings_acknowledged": uploaded * 200,
                     }
@@ -334,7 +377,8 @@ def main() -> None:
     follow = result[-1]
     print(
         f"followers: {follow['count']}, {follow['events']} events, {follow['failed']} errors; "
-        f"jobs still running at the end: {follow['jobs_running_at_end']} of 2; readings "
+        f"plans ended meanwhile (2 kept running): {follow['plans_ended']}, "
+        f"{follow['plans_done']} done {follow['job_errors'] or ''}; readings "
         f"stored {follow['readings_stored']} of {follow['readings_acknowledged']} acknowledged"
     )
 
