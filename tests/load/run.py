@@ -5,10 +5,10 @@ short one and checks nothing fails). It starts ``fieldant serve`` on loopback (2
 workers, no rover), seeds the bundled farm with a finished plan, then measures two phases
 of ``--seconds`` each with locust (``tests/load/locustfile.py``):
 
-* ``quiet``: ``--readers`` dashboards, one read a second each, nothing else running;
-* ``busy``: the same, and ``--uploaders`` sensors uploading a CSV of 200 readings every
-  5 s, two plans running (one per job worker; another as one ends) and ``--followers``
-  clients following their event streams.
+* ``quiet``: ``--readers`` dashboards, one read a second each, and ``--uploaders``
+  sensors uploading a CSV of 200 readings every 5 s; no plan running;
+* ``busy``: the same, and two plans running (one per job worker; another as one ends)
+  and ``--followers`` clients following their event streams.
 
 It prints one row per phase and kind of request (count, failures, throughput, p50, p95,
 p99, max; ``probe`` is one more client's heaviest reads timed here, see `Probe`), the
@@ -290,6 +290,7 @@ def measure(
                     f"/api/fields/{field['id']}/readings/latest",
                     "/api/fields",
                 ]
+                before = api.get(f"/api/fields/{field['id']}/readings?limit=1").json()["total"]
                 quiet = work / "quiet"
                 quiet.mkdir()
                 with Probe(server.url, heavy) as probe:
@@ -298,15 +299,15 @@ def measure(
                         {
                             **env,
                             "FIELDANT_LOAD_READERS": str(readers),
-                            "FIELDANT_LOAD_UPLOADERS": "0",
+                            "FIELDANT_LOAD_UPLOADERS": str(uploaders),
                         },
-                        readers,
+                        readers + uploaders,
                         seconds,
                         quiet,
                     )
-                out += [{"phase": "quiet", **r} for r in rows(quiet, seconds)]
+                quiet_rows = rows(quiet, seconds)
+                out += [{"phase": "quiet", **r} for r in quiet_rows]
                 out += probe.rows("quiet", seconds, by_path)
-                before = api.get(f"/api/fields/{field['id']}/readings?limit=1").json()["total"]
                 busy = work / "busy"
                 busy.mkdir()
                 with (
@@ -329,7 +330,7 @@ def measure(
                 errors = [j["error"] for j in planners.ended if j.get("error")]
                 busy_rows = rows(busy, seconds)
                 after = api.get(f"/api/fields/{field['id']}/readings?limit=1").json()["total"]
-                uploads = [r for r in busy_rows if r["request"] == "upload"]
+                uploads = [r for r in quiet_rows + busy_rows if r["request"] == "upload"]
                 uploaded = sum(r["count"] - r["failed"] for r in uploads)
                 out += [{"phase": "busy", **r} for r in busy_rows]
                 out += probe.rows("busy", seconds, by_path)
