@@ -9,6 +9,9 @@ jobs), a few at a time.
 
 from __future__ import annotations
 
+import os
+import threading
+import time
 from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor
 from typing import Any, TypeVar
@@ -18,9 +21,30 @@ from app.jobs.runner import _context
 T = TypeVar("T")
 
 
+def _exit_with(server: int) -> None:
+    """In each worker: exit once the server process is gone. A server killed with SIGKILL
+    shuts no pool down, and its workers waited on their queue for good, keeping the fork
+    server alive with them."""
+
+    def watch() -> None:
+        while True:
+            time.sleep(1.0)
+            try:
+                os.kill(server, 0)
+            except ProcessLookupError:
+                os._exit(0)
+
+    threading.Thread(target=watch, name="fieldant-server-watch", daemon=True).start()
+
+
 class CpuPool:
     def __init__(self, workers: int = 2) -> None:
-        self._pool = ProcessPoolExecutor(max_workers=workers, mp_context=_context())
+        self._pool = ProcessPoolExecutor(
+            max_workers=workers,
+            mp_context=_context(),
+            initializer=_exit_with,
+            initargs=(os.getpid(),),
+        )
 
     def run(self, fn: Callable[..., T], *args: Any) -> T:
         """Run ``fn(*args)`` in a worker process and wait for it (call from a thread)."""

@@ -84,13 +84,20 @@ def test_a_job_survives_a_server_killed_mid_job(tmp_path: Path) -> None:
         "colony": {"ants": 100, "iterations": 200},
     }
     with running_server(tmp_path, FIELDANT_DEMO_FIELD="false") as server, server.client() as api:
-        field = api.post("/api/fields", json={"name": "open", "grid": ["." * 40] * 40}).json()
+        # Uploaded: decoded in the CPU pool, whose workers must not outlive the server.
+        text = "\n".join(["." * 40] * 40)
+        field = api.post(
+            "/api/fields/upload", data={"name": "open"}, files={"file": ("open.txt", text)}
+        ).json()
         plan = api.post(f"/api/fields/{field['id']}/plans", json=body).json()
         job_id = plan["job"]["id"]
         deadline = time.monotonic() + 60
         while api.get(f"/api/jobs/{job_id}").json()["done"] == 0:
             assert time.monotonic() < deadline
             time.sleep(0.05)
+        assert server.proc is not None
+        left = descendants(server.proc.pid)
+        assert len(left) >= 2  # the fork server, a job worker (and the CPU pool's, if used)
         server.kill()  # SIGKILL: no shutdown hook runs
         server.start()
         # The run the restarted server starts is the only one: its progress only grows
@@ -106,3 +113,24 @@ def test_a_job_survives_a_server_killed_mid_job(tmp_path: Path) -> None:
         got = api.get(f"/api/plans/{plan['id']}").json()
         assert len(got["results"]) == 3 and got["results"][2]["path"][-1] == [39, 39]
         assert [f["name"] for f in api.get("/api/fields").json()["items"]] == ["open"]
+        # Nothing of the killed server lingers: its fork server and workers are gone.
+        deadline = time.monotonic() + 30
+        while (alive := [p for p in left if Path(f"/proc/{p}").exists()]) and (
+            time.monotonic() < deadline
+        ):
+            time.sleep(0.2)
+        assert not alive, [Path(f"/proc/{p}/cmdline").read_bytes()[:120] for p in alive]
+
+
+def descendants(pid: int) -> list[int]:
+    """Every process below ``pid``."""
+    found, todo = [], [pid]
+    while todo:
+        try:
+            children = Path(f"/proc/{todo.pop()}/task").glob("*/children")
+            kids = [int(c) for f in children for c in f.read_text().split()]
+        except OSError:
+            continue
+        found += kids
+        todo += kids
+    return found
