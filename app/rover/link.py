@@ -391,7 +391,7 @@ class RoverLink:
         was sent back to it, and then through the rest of its part inside a 3 m
         acceptance radius. DO_SET_MISSION_CURRENT, which has an ACK, is UNSUPPORTED on
         this PX4 (docs/rover.md)."""
-        from mavsdk.plugins.mavlink_direct import MavlinkDirectError, MavlinkMessage
+        from mavsdk.plugins.mavlink_direct import MavlinkDirectError
 
         # PX4 may have reached it after all, or the part been replaced or be being
         # replaced (a recovery, the next part) meanwhile.
@@ -400,18 +400,8 @@ class RoverLink:
         if rec.recovering or rec.advancing or self._finishing:
             return
         sysid = await self._system.get_system_id()
-        fields = {"target_system": sysid, "target_component": 1, "seq": seq}
         try:
-            await self.direct.send_message(
-                MavlinkMessage(
-                    message_name="MISSION_SET_CURRENT",
-                    system_id=0,
-                    component_id=0,
-                    target_system_id=sysid,
-                    target_component_id=1,
-                    fields_json=json.dumps(fields),
-                )
-            )
+            await self.direct.send_message(_to_autopilot("MISSION_SET_CURRENT", sysid, seq=seq))
         except MavlinkDirectError as exc:
             log.warning("could not move the rover on to item %d: %s", seq, exc)
 
@@ -570,26 +560,12 @@ class RoverLink:
     # -- commands -------------------------------------------------------------------
     async def _command(self, command: int, *params: float) -> int:
         """COMMAND_LONG to the autopilot; returns its MAV_RESULT (NaN params as null)."""
-        from mavsdk.plugins.mavlink_direct import MavlinkMessage
 
         sysid = await self._system.get_system_id()
         values = list(params) + [0.0] * (7 - len(params))
-        fields = {
-            "target_system": sysid,
-            "target_component": 1,
-            "command": command,
-            "confirmation": 0,
-            **{f"param{k + 1}": None if math.isnan(v) else v for k, v in enumerate(values)},
-        }
+        params_json = {f"param{k + 1}": None if math.isnan(v) else v for k, v in enumerate(values)}
         ack = await self.direct.send_command(
-            MavlinkMessage(
-                message_name="COMMAND_LONG",
-                system_id=0,
-                component_id=0,
-                target_system_id=sysid,
-                target_component_id=1,
-                fields_json=json.dumps(fields),
-            )
+            _to_autopilot("COMMAND_LONG", sysid, command=command, confirmation=0, **params_json)
         )
         return int(json.loads(ack.fields_json or "{}").get("result", -1))
 
@@ -983,6 +959,21 @@ class RoverLink:
             log.info("resumed recording mission %s (part %d) after a restart", mission.id, part + 1)
         else:
             await self._finish("interrupted", "the rover was not driving it after a restart")
+
+
+def _to_autopilot(name: str, sysid: int, **fields: Any) -> Any:
+    """MAVLink message ``name`` for the vehicle's autopilot (component 1), for mavlink_direct."""
+    from mavsdk.plugins.mavlink_direct import MavlinkMessage
+
+    targets = {"target_system": sysid, "target_component": 1}
+    return MavlinkMessage(
+        message_name=name,
+        system_id=0,
+        component_id=0,
+        target_system_id=sysid,
+        target_component_id=1,
+        fields_json=json.dumps({**targets, **fields}),
+    )
 
 
 def _same_part(planned: list[MissionItemSpec], got: list[MissionItemSpec]) -> bool:
