@@ -18,6 +18,7 @@ from scipy import ndimage
 
 from planner.errors import ParameterError
 from planner.grid import DIRECTIONS, Cell, FieldGrid
+from planner.optimal import distance_to
 
 __all__ = [
     "MapFactors",
@@ -100,26 +101,32 @@ def map_factors(field: FieldGrid, side: int | None = None) -> MapFactors:
     ms = ((clipped[..., 1] - clipped[..., 0]) * (clipped[..., 3] - clipped[..., 2])).astype(float)
     blocked = ~field.traversable
     zdx = box_sums(blocked.astype(float), clipped)
-    znum = np.zeros((rows, cols, 8))
-    # Off-grid cells are padded as free, so clipped parts of a square count nothing.
+    # Every look-ahead square is a side x side window of the grid (padded with free cells
+    # off the grid, so clipped parts count nothing); only its corner depends on the move.
+    # Count the components of every window once, then look each move's corner up.
     padded = np.pad(blocked, side)
     windows = sliding_window_view(padded, (side, side))
-    for d in range(8):
-        # Tile every square of direction d into one mosaic, one free cell between squares,
-        # and label the mosaic once: a component never spans two squares.
-        win = windows[raw[..., d, 0] + side, raw[..., d, 2] + side]
-        tiles = np.zeros((rows, cols, side + 1, side + 1), dtype=bool)
-        tiles[:, :, :side, :side] = win
-        mosaic = tiles.transpose(0, 2, 1, 3).reshape(rows * (side + 1), cols * (side + 1))
-        labels, count = ndimage.label(mosaic, structure=_EIGHT)
-        owner = np.zeros(count + 1, dtype=np.int64)
-        tile_id = np.arange(rows * cols).reshape(rows, 1, cols, 1)
-        tile_of_pixel = np.broadcast_to(tile_id, (rows, side + 1, cols, side + 1)).reshape(
-            mosaic.shape
-        )
-        owner[labels.ravel()] = tile_of_pixel.ravel()
-        znum[:, :, d] = np.bincount(owner[1:], minlength=rows * cols).reshape(rows, cols)
+    count = _components_per_window(windows)
+    znum = count[raw[..., 0] + side, raw[..., 2] + side].astype(float)
     return MapFactors(side, clipped, ms, znum, zdx)
+
+
+def _components_per_window(windows: NDArray[np.bool_]) -> NDArray[np.int64]:
+    """8-connected components of True cells in each window of shape ``(p, q, s, s)``.
+
+    The windows are tiled into one mosaic with a free row and column between them and
+    the mosaic is labelled once: a component never spans two windows.
+    """
+    p, q, side, _ = windows.shape
+    tiles = np.zeros((p, side + 1, q, side + 1), dtype=bool)
+    tiles[:, :side, :, :side] = windows.transpose(0, 2, 1, 3)
+    mosaic = tiles.reshape(p * (side + 1), q * (side + 1))
+    labels, count = ndimage.label(mosaic, structure=_EIGHT)
+    # Each label's window, read at one of its pixels.
+    window_of_label = np.zeros(count + 1, dtype=np.int64)
+    pixel_window = np.arange(p)[:, None, None, None] * q + np.arange(q)[None, None, :, None]
+    window_of_label[labels.ravel()] = np.broadcast_to(pixel_window, tiles.shape).ravel()
+    return np.bincount(window_of_label[1:], minlength=p * q).reshape(p, q)
 
 
 def move_weights(
@@ -143,13 +150,12 @@ def move_weights(
     trav = field.traversable
     l1, l2, l3, l4 = weights
     ms = np.maximum(factors.ms, 1.0)
-    # f1: progress towards the target, exp(-(dist(j) - dist(i))) in Euclidean cells.
-    rr, cc = np.mgrid[0:rows, 0:cols]
-    here = np.hypot(rr - target[0], cc - target[1])[:, :, None]
-    there = np.hypot(
-        rr[:, :, None] + DIRECTIONS[:, 0] - target[0], cc[:, :, None] + DIRECTIONS[:, 1] - target[1]
-    )
-    f1 = np.exp(-(there - here))
+    # f1: progress towards the target, exp(-(dist(j) - dist(i))), dist the driving
+    # distance to the target around obstacles (docs/PLANNER.md section 4).
+    dist = distance_to(field, target).ravel()
+    nb = field.neighbours()
+    step = np.where(nb >= 0, dist[nb] - dist[:, None], 0.0)
+    f1 = np.exp(-np.clip(step, -2.0, 2.0)).reshape(rows, cols, 8)
     f2 = np.where(factors.znum == 0, 1.0, 1.0 / np.maximum(factors.znum + factors.zdx, 1.0))
     likelihood = l1 * f1 + l2 * f2
     if l3:

@@ -16,6 +16,7 @@ from planner.grid import STEP_LENGTHS, Cell, FieldGrid
 
 __all__ = [
     "corridor_shortest_path",
+    "distance_to",
     "grid_graph",
     "path_length",
     "require_reachable",
@@ -56,6 +57,24 @@ def require_reachable(field: FieldGrid, start: Cell, target: Cell) -> None:
             f"target {tuple(target)} cannot be reached from start {tuple(start)}: "
             "obstacles or water cut it off"
         )
+
+
+def distance_to(field: FieldGrid, target: Cell) -> NDArray[np.float64]:
+    """``(rows, cols)`` driving distance in cells from every cell to ``target``.
+
+    Dijkstra from ``target`` on the grid graph (moves are legal both ways, so the graph is
+    symmetric); cells cut off from the target get the largest finite distance plus one.
+    Cached per field and target: every round of a plan steers towards the same target.
+    """
+    key = f"distance_to {target[0]},{target[1]}"
+    if key not in field._cache:
+        cols = field.shape[1]
+        dist = dijkstra(grid_graph(field), indices=target[0] * cols + target[1])
+        finite = np.isfinite(dist)
+        dist[~finite] = (dist[finite].max() if finite.any() else 0.0) + 1.0
+        field._cache[key] = dist.reshape(field.shape)
+    result: NDArray[np.float64] = field._cache[key]
+    return result
 
 
 def shortest_path(field: FieldGrid, start: Cell, target: Cell) -> tuple[float, NDArray[np.int64]]:

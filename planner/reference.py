@@ -11,6 +11,7 @@ purpose, and documented here so nobody mistakes them for independent checks:
 
 from __future__ import annotations
 
+import heapq
 import math
 from collections import deque
 
@@ -69,6 +70,32 @@ def components(cells: set[tuple[int, int]]) -> int:
     return count
 
 
+def driving_distance(field: FieldGrid, target: tuple[int, int]) -> list[list[float]]:
+    """Distance in cells from every cell to ``target`` over legal moves (heap Dijkstra).
+
+    Cells cut off from the target get the largest finite distance plus one.
+    """
+    rows, cols = field.shape
+    dist = [[math.inf] * cols for _ in range(rows)]
+    dist[target[0]][target[1]] = 0.0
+    heap = [(0.0, target)]
+    while heap:
+        here, (r, c) = heapq.heappop(heap)
+        if here > dist[r][c]:
+            continue
+        for d in range(8):
+            # Every legal move is legal backwards too, so distances *to* the target are
+            # distances *from* it.
+            if legal(field, r, c, d):
+                a, b = r + DIRS[d][0], c + DIRS[d][1]
+                there = here + (math.sqrt(2.0) if DIRS[d][0] and DIRS[d][1] else 1.0)
+                if there < dist[a][b]:
+                    dist[a][b] = there
+                    heapq.heappush(heap, (there, (a, b)))
+    far = max((x for row in dist for x in row if x < math.inf), default=0.0) + 1.0
+    return [[x if x < math.inf else far for x in row] for row in dist]
+
+
 def eta_table(
     field: FieldGrid,
     target: tuple[int, int],
@@ -85,6 +112,7 @@ def eta_table(
     free = field.traversable
     l1, l2, l3, l4 = weights
     table = [[0.0] * 8 for _ in range(rows * cols)]
+    dist = driving_distance(field, target)
     for r in range(rows):
         for c in range(cols):
             for d in range(8):
@@ -95,7 +123,8 @@ def eta_table(
                 ms = len(cells)
                 blocked = {x for x in cells if not free[x]}
                 znum = components(blocked)
-                f1 = math.exp(-(math.dist(j, target) - math.dist((r, c), target)))
+                step = dist[j[0]][j[1]] - dist[r][c]
+                f1 = math.exp(-min(max(step, -2.0), 2.0))
                 f2 = 1.0 if znum == 0 else 1.0 / (znum + len(blocked))
                 f3 = sum(float(drought[x]) for x in cells if free[x]) / ms
                 f4 = sum(float(wmap[x]) for x in cells if free[x]) / ms

@@ -160,3 +160,33 @@ def test_vectorised_factors_match_the_per_cell_reference(seed: int) -> None:
         fast = move_weights(f, m, (10, 8), **args)  # type: ignore[arg-type]
         slow = np.array(eta_table(f, (10, 8), side=side, **args))  # type: ignore[arg-type]
         np.testing.assert_allclose(fast, slow, rtol=1e-12)
+
+
+def test_progress_is_measured_around_obstacles_not_through_them() -> None:
+    # The target sits behind a wall with one opening at its west end. Stepping east from
+    # (1,2) brings the ant nearer the target as the crow flies, but into the pocket in
+    # front of the wall: by the driving distance it is a step away from the target.
+    f = grid(
+        """
+        ........
+        ........
+        .#######
+        ......T.
+        """
+    )
+    eta = move_weights(
+        f,
+        map_factors(f, side=3),
+        (3, 6),
+        weights=(1.0, 0.0, 0.0, 0.0),
+        beta=1.0,
+        wmap=np.ones(f.shape),
+        drought=np.zeros(f.shape),
+        loss_unexplored=1.0,
+        use_risk=False,
+    ).reshape(f.shape + (8,))
+    assert math.dist((1, 3), (3, 6)) < math.dist((1, 2), (3, 6))
+    assert eta[1, 2, E] == pytest.approx(math.exp(-1.0))  # one cell further to drive
+    assert eta[1, 2, W] == pytest.approx(math.exp(1.0))  # towards the opening
+    assert eta[1, 0, S] == pytest.approx(math.exp(1.0))  # into it
+    assert eta[1, 1, SW] == 0.0  # no cutting the wall's corner
