@@ -41,6 +41,7 @@ class ColonyParams:
     elite: float = 10.0
     q0: float = 0.2
     kappa: float = 0.5
+    patience: int = 30
 
     def __post_init__(self) -> None:
         ranges: dict[str, tuple[float, float]] = {
@@ -56,6 +57,7 @@ class ColonyParams:
             "elite": (0.0, 1e6),
             "q0": (0.0, 1.0),
             "kappa": (0.0, 1.0),
+            "patience": (0, 10_000),
         }
         for f in fields(self):
             value = getattr(self, f.name)
@@ -94,6 +96,22 @@ class ColonyResult:
     seconds: float
 
 
+def moves_allowed(field: FieldGrid, optimal: float, kappa: float) -> int:
+    """Moves an ant may make before it is lost (docs/PLANNER.md section 4).
+
+    A path longer than ``optimal / (1 - kappa)`` can never be a plan's best: its cost
+    ``J = L (1 - kappa g)`` with ``g <= 1`` exceeds the shortest route's. An ant may make
+    four times that many moves (room for steps back out of dead ends), and never more
+    than ``rows * cols``. Without the bound, an ant that strays costs its iteration up to
+    ``rows * cols`` moves: on a 400x400 random field 1.5 % of the ants took three quarters
+    of the time.
+    """
+    rows, cols = field.shape
+    if kappa >= 1.0:
+        return rows * cols
+    return int(min(rows * cols, math.ceil(4.0 * optimal / (1.0 - kappa)) + 8))
+
+
 def run_colony(
     field: FieldGrid,
     start: Cell,
@@ -105,13 +123,15 @@ def run_colony(
     *,
     spray_radius: int = 1,
     kappa: float = 0.0,
+    max_moves: int | None = None,
     callback: Progress | None = None,
 ) -> ColonyResult:
     """Run ``params.iterations`` iterations of ``params.ants`` ants from a fresh colony.
 
     ``eta`` is the move weight table of `planner.factors.move_weights`; ``info`` the
     per-cell information an ant gathers (``l3*D + l4*max(W, 0)`` on crop cells). The
-    caller has checked that ``target`` is reachable.
+    caller has checked that ``target`` is reachable. An ant is lost after ``max_moves``
+    moves (default ``rows * cols``; `plan` passes `moves_allowed`).
     """
     began = time.perf_counter()
     rows, cols = field.shape
@@ -133,6 +153,7 @@ def run_colony(
     best_flat: NDArray[np.int64] | None = None
     best_cost = best_length = best_gain = math.inf
     stamp = 1
+    improved_at = 0
     improved_cache: dict[bytes, tuple[NDArray[np.int64], float, float]] = {}
 
     for it in range(params.iterations):
@@ -144,7 +165,7 @@ def run_colony(
             s,
             t,
             float(params.q0),
-            n,
+            n if max_moves is None else max_moves,
             rng,
             visited,
             covered,
@@ -184,6 +205,7 @@ def run_colony(
             _kernels.deposit_all(tau, nb, paths, sizes, params.q / costs)
             kb = int(np.argmin(costs))
             if costs[kb] < best_cost:
+                improved_at = it
                 best_flat = paths[kb, : sizes[kb]].copy()
                 best_cost, best_length, best_gain = float(costs[kb]), lengths[kb], gains[kb]
         if best_flat is not None and params.elite > 0:
@@ -193,8 +215,14 @@ def run_colony(
         np.clip(tau, params.tau_min, params.tau_max, out=tau)
         mean = float(lengths[arrived].mean()) if arrived.any() else math.nan
         record[it] = (best_cost, best_length, mean, int(arrived.sum()))
-        if callback is not None and callback(it + 1, params.iterations, best_length) is False:
+        done = it + 1
+        if params.patience and it - improved_at >= params.patience and best_flat is not None:
+            done = params.iterations  # stagnated: the round's remaining iterations are skipped
+        if callback is not None and callback(done, params.iterations, best_length) is False:
             raise PlanCancelled(f"cancelled after iteration {it + 1} of {params.iterations}")
+        if done == params.iterations:
+            record = record[: it + 1]
+            break
 
     if best_flat is None:
         raise SearchError(

@@ -17,7 +17,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy import ndimage
 
-from planner.colony import ColonyParams, Convergence, Progress, run_colony
+from planner.colony import ColonyParams, Convergence, Progress, moves_allowed, run_colony
 from planner.errors import CellError, NoPathError, ParameterError, PlanCancelled, TurnError
 from planner.factors import map_factors, move_weights
 from planner.grid import WATER, Cell, FieldGrid
@@ -373,6 +373,8 @@ def plan(
             rng,
             spray_radius=p.spray_radius,
             kappa=kappa,
+            # No information to gather (round 1): no path longer than the best can win.
+            max_moves=moves_allowed(field, optimal, kappa if info.any() else 0.0),
             callback=progress,
         )
         sprayed = irrigated_mask(field.shape, colony.path, p.spray_radius)

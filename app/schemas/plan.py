@@ -22,6 +22,16 @@ class ColonySettings(Strict):
     q0: Annotated[float, Number, Field(ge=0, le=1)] = 0.2
     elite: Annotated[float, Number, Field(ge=0, le=1000)] = 10.0
     kappa: Annotated[float, Number, Field(ge=0, le=1)] = 0.5
+    patience: Annotated[
+        int,
+        Number,
+        Field(
+            ge=0,
+            le=LIMITS.iterations,
+            description="a round ends once its best route has not improved for this many "
+            "iterations; 0 runs every iteration",
+        ),
+    ] = 30
 
 
 class PlanCreate(Strict):

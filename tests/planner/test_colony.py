@@ -1,5 +1,7 @@
 """The colony: choice rule, dead ends, pheromone loop, and the per-ant Python oracle."""
 
+import math
+
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
@@ -11,11 +13,13 @@ from planner import (
     NoPathError,
     ParameterError,
     PlanCancelled,
+    PlanParams,
+    SearchError,
     _kernels,
     plan,
     shortest_path,
 )
-from planner.colony import run_colony
+from planner.colony import moves_allowed, run_colony
 from planner.factors import map_factors, move_weights
 from planner.maps import generate
 from planner.reference import run_colony_reference
@@ -281,3 +285,51 @@ def test_plan_argument_errors() -> None:
         plan(f, f.start, f.target, algorithm="greedy")  # type: ignore[arg-type]
     with pytest.raises(ParameterError, match="field state must have the field's shape"):
         plan(f, f.start, f.target, state=FieldState.empty((2, 2)))
+
+
+def test_an_ant_may_make_four_times_the_moves_of_the_longest_useful_path() -> None:
+    f = generate("dense-obstacles", 50, seed=0)
+    # kappa 0.5: no path beyond 2x the optimum can be best; four times that many moves.
+    assert moves_allowed(f, 76.4, 0.5) == math.ceil(4 * 76.4 * 2) + 8
+    assert moves_allowed(f, 76.4, 0.0) == math.ceil(4 * 76.4) + 8
+    assert moves_allowed(f, 76.4, 1.0) == 50 * 50  # any length may pay: the grid's bound
+    assert moves_allowed(f, 1000.0, 0.5) == 50 * 50
+
+
+def test_the_move_bound_makes_a_straying_ant_lost() -> None:
+    # A corridor of 9 cells: the ant needs 8 moves; with 7 allowed, every ant is lost.
+    f = grid(".........")
+    eta = np.ones((9, 8))
+    eta[f.neighbours() < 0] = 0.0
+
+    def colony(allowed: int):  # type: ignore[no-untyped-def]
+        params = ColonyParams(ants=10, iterations=1)
+        rng = np.random.default_rng(0)
+        return run_colony(f, (0, 0), (0, 8), eta, np.zeros(f.shape), params, rng, max_moves=allowed)
+
+    assert colony(8).convergence.arrived[0] == 10
+    with pytest.raises(SearchError, match="no ant reached"):
+        colony(7)
+
+
+def test_a_round_ends_once_its_best_route_stagnates() -> None:
+    f = generate("dense-obstacles", 30, seed=0)
+    seen: list[tuple[int, int]] = []
+
+    def progress(done: int, total: int, best: float) -> None:
+        seen.append((done, total))
+
+    def colony(patience: int) -> PlanParams:
+        return PlanParams(colony=ColonyParams(ants=20, iterations=100, patience=patience))
+
+    stopped = plan(f, *f.ends(), params=colony(5), seed=0, callback=progress).rounds[0]
+    full = plan(f, *f.ends(), params=colony(0), seed=0).rounds[0]
+    ran = len(stopped.convergence.best_cost)
+    best = stopped.convergence.best_cost
+    assert ran < 100 and len(full.convergence.best_cost) == 100
+    # It stopped exactly `patience` iterations after the last improvement ...
+    last_better = int(np.flatnonzero(np.diff(best) < 0).max(initial=-1)) + 1
+    assert ran == last_better + 1 + 5
+    # ... walked the same ants as the full run until then, and says the round is done.
+    np.testing.assert_array_equal(best, full.convergence.best_cost[:ran])
+    assert seen[-1] == (100, 100) and seen[-2] == (ran - 1, 100)
