@@ -18,38 +18,84 @@ from planner.grid import FieldGrid
 __all__ = ["clearance_at", "clearance_map", "room_to_turn"]
 
 SUPERSAMPLE = 8
+#: Clearances are exact up to this many metres and clamped to +-REACH_M beyond it: every
+#: question the planner and the rover guard ask is about a few metres.
+REACH_M = 10.0
+_TILE = 32  # cells a side of one lazily computed tile
 
 
 def clearance_map(field: FieldGrid) -> NDArray[np.float64]:
     """Signed distance (metres) to the edge of drivable ground, ``SUPERSAMPLE`` per cell.
 
     Positive on drivable ground, negative inside obstacles, water or beyond the field's
-    edge (the raster has a one-cell border of undrivable ground). Cached per field.
+    edge (the raster has a one-cell border of undrivable ground), clamped to
+    ``+-REACH_M``. The whole raster, computed at once and cached per field: for a
+    caller that must not compute it later (the rover link's thread). `clearance_at`
+    computes only the tiles it is asked about.
     """
-    cached = field._cache.get("clearance")
-    if cached is not None:
-        return cached  # type: ignore[no-any-return]
+    if "clearance" not in field._cache:
+        rows, cols = field.shape
+        field._cache["clearance"] = _signed_distance(field, 0, rows + 2, 0, cols + 2)
+    whole: NDArray[np.float64] = field._cache["clearance"]
+    return whole
+
+
+def _signed_distance(field: FieldGrid, r0: int, r1: int, c0: int, c1: int) -> NDArray[np.float64]:
+    """`clearance_map` over cells ``[r0, r1) x [c0, c1)`` of the one-cell-padded field, for
+    pixels at least ``REACH_M`` inside the window (or at the field's edge): any undrivable
+    pixel nearer than that lies inside the window."""
     k = SUPERSAMPLE
-    block = np.ones((k, k), dtype=bool)
-    free = np.pad(np.kron(field.traversable, block), k, constant_values=False)
+    free = np.kron(np.pad(field.traversable, 1)[r0:r1, c0:c1], np.ones((k, k), dtype=bool))
     pixel = field.cell_size / k
-    inside = ndimage.distance_transform_edt(free) * pixel
-    outside = ndimage.distance_transform_edt(~free) * pixel
-    signed: NDArray[np.float64] = np.where(free, inside, -outside) - pixel / 2
-    field._cache["clearance"] = signed
-    return signed
+    far = REACH_M + pixel
+    inside = ndimage.distance_transform_edt(free) * pixel if (~free).any() else far
+    outside = ndimage.distance_transform_edt(~free) * pixel if free.any() else far
+    signed = np.where(free, inside, -outside) - pixel / 2
+    return np.clip(signed, -REACH_M, REACH_M)
+
+
+def _tile(field: FieldGrid, ti: int, tj: int) -> NDArray[np.float64]:
+    tiles: dict[tuple[int, int], NDArray[np.float64]] = field._cache.setdefault(
+        "clearance tiles", {}
+    )
+    if (ti, tj) not in tiles:
+        rows, cols = field.shape
+        margin = math.ceil(REACH_M / field.cell_size) + 1
+        r0, c0 = ti * _TILE, tj * _TILE
+        wr0, wc0 = max(r0 - margin, 0), max(c0 - margin, 0)
+        window = _signed_distance(
+            field, wr0, min(r0 + _TILE + margin, rows + 2), wc0, min(c0 + _TILE + margin, cols + 2)
+        )
+        k = SUPERSAMPLE
+        top, left = (r0 - wr0) * k, (c0 - wc0) * k
+        tiles[ti, tj] = window[top : top + _TILE * k, left : left + _TILE * k]
+    return tiles[ti, tj]
 
 
 def clearance_at(
     field: FieldGrid, rows: NDArray[np.float64], cols: NDArray[np.float64]
 ) -> NDArray[np.float64]:
-    """Clearance (metres) at cell-centre coordinates (an integer pair is a cell's centre)."""
-    raster = clearance_map(field)
+    """Clearance (metres) at cell-centre coordinates (an integer pair is a cell's centre).
+
+    The values of `clearance_map`, computed tile by tile where asked (a 400x400 field's
+    whole raster is 10 million pixels; a route or a pond's shore touches a few tiles).
+    """
     k = SUPERSAMPLE
+    n_rows, n_cols = field.shape
     # Cell (r, c) covers [r - 0.5, r + 0.5) and the raster starts one cell before row 0.
-    i = np.clip(np.floor((np.asarray(rows) + 1.5) * k).astype(np.int64), 0, raster.shape[0] - 1)
-    j = np.clip(np.floor((np.asarray(cols) + 1.5) * k).astype(np.int64), 0, raster.shape[1] - 1)
-    return raster[i, j]
+    shape = np.shape(rows)
+    i = np.clip(np.floor((np.ravel(rows) + 1.5) * k).astype(np.int64), 0, (n_rows + 2) * k - 1)
+    j = np.clip(np.floor((np.ravel(cols) + 1.5) * k).astype(np.int64), 0, (n_cols + 2) * k - 1)
+    whole = field._cache.get("clearance")
+    if whole is not None:
+        return np.asarray(whole[i, j]).reshape(shape)
+    out = np.empty(i.shape)
+    side = _TILE * k
+    ti, tj = i // side, j // side
+    for a, b in set(zip(ti.tolist(), tj.tolist(), strict=True)):
+        here = (ti == a) & (tj == b)
+        out[here] = _tile(field, a, b)[i[here] - a * side, j[here] - b * side]
+    return out.reshape(shape)
 
 
 def room_to_turn(field: FieldGrid, cells: NDArray[np.int64], radius: float) -> NDArray[np.bool_]:

@@ -25,7 +25,7 @@ from numpy.typing import NDArray
 from scipy import ndimage
 from scipy.sparse.csgraph import dijkstra
 
-from planner.clearance import clearance_at, room_to_turn
+from planner.clearance import REACH_M, clearance_at, room_to_turn
 from planner.errors import ParameterError
 from planner.grid import CROP, DIRECTIONS, WATER, FieldGrid
 from planner.optimal import grid_graph
@@ -63,6 +63,8 @@ class IrrigationParams:
             at_least_zero = ("dry_threshold", "refill_seconds", "turn_room", "refill_clearance")
             lo = 0.0 if f.name in at_least_zero else 1e-9
             hi = 1.0 if f.name == "dry_threshold" else 1e6
+            if f.name in ("turn_room", "refill_clearance"):
+                hi = REACH_M  # clearances are exact that far
             if not (isinstance(value, int | float) and math.isfinite(value) and lo <= value <= hi):
                 raise ParameterError(f"{f.name} must be in [{lo:g}, {hi:g}], got {value!r}")
 
