@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import logging
 import multiprocessing
+import multiprocessing.forkserver
 import os
 import threading
 import time
@@ -31,7 +32,7 @@ log = logging.getLogger("fieldant.jobs")
 
 def _context() -> ForkServerContext:
     ctx = multiprocessing.get_context("forkserver")
-    ctx.set_forkserver_preload(["app.jobs.worker"])
+    ctx.set_forkserver_preload(["app.jobs.preload"])
     return ctx
 
 
@@ -90,6 +91,12 @@ class LocalWorkerPool:
         self._running.clear()
 
     def _loop(self) -> None:
+        # Start the fork server (and load the planner into it) before the first job asks,
+        # not when it does: a job's first iteration then comes within half a second.
+        try:
+            multiprocessing.forkserver.ensure_running()
+        except Exception:  # the first job starts it, slower
+            log.exception("could not start the job fork server ahead of the first job")
         while not self._stop.is_set():
             try:
                 self._reap()

@@ -13,7 +13,7 @@ from .helpers import client_for, make_field
 LONG = {
     "start": [0, 0],
     "target": [59, 59],
-    "colony": {"ants": 200, "iterations": 1000},
+    "colony": {"ants": 200, "iterations": 1000, "patience": 0},
     "rounds": 20,
 }
 
@@ -172,3 +172,16 @@ def test_a_job_over_the_memory_limit_is_stopped_and_says_why(settings: Settings)
         used = float(done["error"].split("used ")[1].split(" MB")[0])
         assert used > 5
         assert c.get(f"/api/plans/{job['plan_id']}").json()["results"] in (None, [])
+
+
+def _planner_kernels_loaded() -> bool:
+    from planner import _kernels
+
+    kernels = (_kernels.walk_colony, _kernels.deposit_all, _kernels.deposit, _kernels.path_gain)
+    return all(k.signatures for k in kernels)
+
+
+def test_worker_processes_start_with_the_planner_loaded(client: TestClient) -> None:
+    # The CPU pool's workers fork from the fork server the jobs fork from: what they hold
+    # on arrival, before they run anything, every job's process holds (app.jobs.preload).
+    assert client.app.state.cpu.run(_planner_kernels_loaded)  # type: ignore[attr-defined]
