@@ -1,9 +1,9 @@
 """``fieldant bench``: the planner's quality and speed on every benchmark map.
 
-Three tables: round 1 against the Dijkstra optimum (Bayesian and classic colonies, several
-seeds), multi-round farm cruises (coverage and water, Bayesian against classic), and the
+Four tables: round 1 against the Dijkstra optimum (Bayesian and classic colonies, several
+seeds), multi-round farm cruises (coverage and water, Bayesian against classic), the
 speed of the compiled colony against the plain per-ant Python oracle kept in
-`planner.reference`, measured in the same run.
+`planner.reference`, measured in the same run, and maps at farm scale (up to 400x400).
 """
 
 from __future__ import annotations
@@ -124,6 +124,49 @@ def farm_table(seeds: int) -> tuple[list[str], bool]:
     return lines, ok
 
 
+#: Farm-scale maps: (family, size, seconds-a-round target or None). Random fields, farms
+#: and mixed maps at 400x400 must plan a round in 2 s; mazes and spirals are held to the
+#: optimum only (their time grows with their route: 6,740 cells for the 401 maze).
+SCALE_MAPS = (
+    ("dense-obstacles", 400, 2.0),
+    ("complex-mixed", 400, 2.0),
+    ("farm-large", 400, 2.0),
+    ("square-spiral", 120, None),
+    ("square-spiral", 400, None),
+    ("double-maze", 201, None),
+    ("double-maze", 401, None),
+)
+
+
+def scale_table(seeds: int) -> tuple[list[str], bool]:
+    lines = [
+        "| map | size | shortest route (cells) | ratio (worst) | set-up s | s/round (max) "
+        "| iterations run | target |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    ok = True
+    for family, size, limit in SCALE_MAPS:
+        f = generate(family, size, seed=0)
+        ratios, setup, seconds, ran = [], [], [], []
+        for seed in range(seeds):
+            g = generate(family, size, seed=0)  # a fresh field: nothing cached between seeds
+            began = time.perf_counter()
+            r = plan(g, *g.ends(), seed=seed).rounds[0]
+            ratios.append(r.ratio)
+            seconds.append(r.seconds)
+            setup.append(time.perf_counter() - began - r.seconds)
+            ran.append(len(r.convergence.best_cost))
+        ok &= max(ratios) <= 1.01 and (limit is None or max(seconds) <= limit)
+        target = "ratio <= 1.01" + ("" if limit is None else f", <= {limit:g} s")
+        lines.append(
+            f"| {family} | {f.shape[0]}x{f.shape[1]} | {r.optimal_length:.0f} | {max(ratios):.3f} "
+            f"| {statistics.mean(setup):.2f} | {statistics.mean(seconds):.2f} ({max(seconds):.2f}) "
+            f"| {statistics.mean(ran):.0f} | {target} |"
+        )
+        _say(lines[-1])
+    return lines, ok
+
+
 def speed_table() -> tuple[list[str], bool]:
     lines = ["| map | M x K | seconds/round | target |", "|---|---|---|---|"]
     ok = True
@@ -150,7 +193,7 @@ def speed_table() -> tuple[list[str], bool]:
         use_risk=False,
     )
     info = np.zeros(f.shape)
-    params = ColonyParams(ants=100, iterations=100)
+    params = ColonyParams(ants=100, iterations=100, patience=0)  # the oracle runs them all
     began = time.perf_counter()
     run_colony_reference(
         f, *f.ends(), eta.tolist(), info, ants=100, iterations=100, rng=np.random.default_rng(0)
@@ -190,10 +233,17 @@ def run_bench(
     table, ok_farm = farm_table(n)
     out += table + ["", "Speed:", ""]
     table, ok_speed = speed_table()
+    out += table + [
+        "",
+        "Farm scale, one round, M = K = 100 (set-up: the reachability check, the optimum and "
+        "the map factors, once a plan):",
+        "",
+    ]
+    table, ok_scale = scale_table(1 if quick else 3)
     out += table + [""]
     out.append(
-        "Targets: round 1 {}; farm coverage {}; speed {}.".format(
-            *("met" if ok else "MISSED" for ok in (ok_quality, ok_farm, ok_speed))
+        "Targets: round 1 {}; farm coverage {}; speed {}; farm scale {}.".format(
+            *("met" if ok else "MISSED" for ok in (ok_quality, ok_farm, ok_speed, ok_scale))
         )
     )
     text = "\n".join(out)
