@@ -83,6 +83,13 @@ def build_parser() -> argparse.ArgumentParser:
         "--iterations", type=_bounded(1, LIMITS.iterations), default=100, help="default 100"
     )
     p.add_argument(
+        "--patience",
+        type=_bounded(0, LIMITS.iterations),
+        default=30,
+        help="end a round once its best route has not improved for this many iterations "
+        "(default 30; 0 runs every iteration)",
+    )
+    p.add_argument(
         "--seed", type=_bounded(0, LIMITS.seed), help="seed (default: a random one, printed)"
     )
     p.add_argument(
@@ -163,7 +170,8 @@ def _plan(args: argparse.Namespace) -> int:
     target = args.target or field.target
     if start is None or target is None:
         raise UsageError("give --start and --target (the map marks no S or T)")
-    params = PlanParams(colony=ColonyParams(ants=args.ants, iterations=args.iterations))
+    colony = ColonyParams(ants=args.ants, iterations=args.iterations, patience=args.patience)
+    params = PlanParams(colony=colony)
     progress = _Progress()
     result = plan(
         field,

@@ -82,7 +82,7 @@ def test_unreachable_target_and_broken_map_file(tmp_path: Path) -> None:
 
 
 def test_a_long_run_shows_progress_on_stderr() -> None:
-    done = fieldant("plan", "double-maze", "--iterations", "800", "--json")
+    done = fieldant("plan", "double-maze", "--iterations", "800", "--patience", "0", "--json")
     assert done.returncode == 0
     assert "iteration " in done.stderr and "best length" in done.stderr
     json.loads(done.stdout)  # progress never leaks into the JSON

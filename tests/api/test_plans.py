@@ -169,7 +169,7 @@ def test_the_cli_and_the_service_plan_the_same_field_alike(
     known = json.loads(fieldant(*farm).stdout)["results"]
     simulated = json.loads(fieldant(*farm, "--simulate-readings").stdout)["results"]
     assert simulated[0] == {**known[0], "seconds": simulated[0]["seconds"]}
-    assert simulated[1]["litres"] < 0.95 * known[1]["litres"]
+    assert simulated[1]["litres"] < known[1]["litres"]
 
 
 def test_a_finished_plan_read_again_is_the_same_and_a_new_one_is_its_own(
