@@ -1,9 +1,9 @@
 """Compiled inner loops of the colony (numba, cached on disk).
 
 Everything per map is precomputed in numpy (`planner.factors`); these loops only look up
-``eta`` and ``tau`` and draw from the plan's `numpy.random.Generator`, which numba shares
-with Python, so a seed reproduces a plan exactly. `planner.reference` is
-a plain-Python twin of these loops, draw for draw.
+the iteration's choice weights ``tau**alpha * eta`` and draw from the plan's
+`numpy.random.Generator`, which numba shares with Python, so a seed reproduces a plan
+exactly. `planner.reference` is a plain-Python twin of these loops, draw for draw.
 """
 
 from __future__ import annotations
@@ -21,9 +21,12 @@ _SQRT2 = math.sqrt(2.0)
 
 @njit(cache=True)
 def walk_ant(  # type: ignore[no-untyped-def]
-    nb, eta, tau, alpha, start, target, q0, max_moves, rng, visited, stamp, path, weights
+    nb, choice_weight, start, target, q0, max_moves, rng, visited, stamp, path, weights
 ):
     """Walk one ant from ``start``; return its path size, or -1 if it is lost.
+
+    ``choice_weight[cell, d]`` is ``tau**alpha * eta`` of the move (fixed for an
+    iteration, so the caller multiplies once: one table to read per step, not two).
 
     ``visited[cell] == stamp`` marks cells this ant entered (dead ends included, so a
     dead end is never re-entered); ``path`` receives the cells of its simple path.
@@ -45,8 +48,7 @@ def walk_ant(  # type: ignore[no-untyped-def]
             if j < 0 or visited[j] == stamp:
                 weights[d] = 0.0
                 continue
-            t = tau[cur, d]
-            w = eta[cur, d] * (t if alpha == 1.0 else t**alpha)
+            w = choice_weight[cur, d]
             weights[d] = w
             total += w
             if w > best_w:
@@ -111,9 +113,7 @@ def path_gain(path, size, rows, cols, radius, info, covered, stamp):  # type: ig
 @njit(cache=True)
 def walk_colony(  # type: ignore[no-untyped-def]
     nb,
-    eta,
-    tau,
-    alpha,
+    choice_weight,
     start,
     target,
     q0,
@@ -140,9 +140,7 @@ def walk_colony(  # type: ignore[no-untyped-def]
         stamp = stamp0 + k
         size = walk_ant(
             nb,
-            eta,
-            tau,
-            alpha,
+            choice_weight,
             start,
             target,
             q0,

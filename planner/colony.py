@@ -144,8 +144,10 @@ def run_colony(
     sizes = np.zeros(params.ants, dtype=np.int64)
     lengths = np.zeros(params.ants)
     gains = np.zeros(params.ants)
-    visited = np.zeros(n, dtype=np.int64)
-    covered = np.zeros(n, dtype=np.int64)
+    # Stamps: one per ant and local search, at most 10^8 + 10^4 a round; int32 halves
+    # what an ant's walk keeps in cache on a large field.
+    visited = np.zeros(n, dtype=np.int32)
+    covered = np.zeros(n, dtype=np.int32)
     info = np.ascontiguousarray(info, dtype=np.float64).ravel()
     info_total = float(info.sum())
     share = kappa / info_total if info_total > 0 else 0.0
@@ -159,9 +161,7 @@ def run_colony(
     for it in range(params.iterations):
         _kernels.walk_colony(
             nb,
-            eta,
-            tau,
-            float(params.alpha),
+            eta * tau if params.alpha == 1.0 else eta * tau**params.alpha,
             s,
             t,
             float(params.q0),

@@ -32,12 +32,12 @@ def first_choices(field, eta, tau, start, q0, ants, seed):  # type: ignore[no-un
     n = field.shape[0] * field.shape[1]
     nb = field.neighbours()
     rng = np.random.default_rng(seed)
-    visited = np.zeros(n, dtype=np.int64)
+    visited = np.zeros(n, dtype=np.int32)
     path = np.zeros(n + 1, dtype=np.int64)
     weights = np.zeros(8)
     out = []
     for k in range(ants):
-        _kernels.walk_ant(nb, eta, tau, 1.0, start, -1, q0, 1, rng, visited, k + 1, path, weights)
+        _kernels.walk_ant(nb, eta * tau, start, -1, q0, 1, rng, visited, k + 1, path, weights)
         out.append(int(path[1]))
     return np.array(out)
 
@@ -84,15 +84,13 @@ def test_dead_end_steps_back_and_is_not_reentered() -> None:
     path = np.zeros(n + 1, dtype=np.int64)
     size = _kernels.walk_ant(
         nb,
-        eta,
-        tau * 1.0,
-        1.0,
+        eta * tau,
         1 * cols,
         3 * cols + 4,
         1.0,
         n,
         rng,
-        np.zeros(n, dtype=np.int64),
+        np.zeros(n, dtype=np.int32),
         1,
         path,
         np.zeros(8),
@@ -108,14 +106,12 @@ def test_lost_ant_when_start_is_sealed() -> None:
     size = _kernels.walk_ant(
         nb,
         eta,
-        np.ones_like(eta),
-        1.0,
         0,
         8,
         0.2,
         9,
         np.random.default_rng(0),
-        np.zeros(9, dtype=np.int64),
+        np.zeros(9, dtype=np.int32),
         1,
         np.zeros(10, dtype=np.int64),
         np.zeros(8),
