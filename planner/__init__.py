@@ -43,6 +43,7 @@ from planner.errors import (
     SearchError,
     TurnError,
 )
+from planner.estimate import DroughtEstimate, EstimateParams, drought_estimate
 from planner.georef import GeoReference, Locator
 from planner.grid import (
     CROP,
@@ -75,6 +76,8 @@ __all__ = [
     "CellError",
     "ColonyParams",
     "Convergence",
+    "DroughtEstimate",
+    "EstimateParams",
     "FieldGrid",
     "FieldState",
     "GeoReference",
@@ -92,6 +95,7 @@ __all__ = [
     "SearchError",
     "TurnError",
     "after_cruise",
+    "drought_estimate",
     "drought_grid",
     "drought_truth",
     "irrigated_mask",

@@ -19,6 +19,7 @@ from scipy import ndimage
 
 from planner.colony import ColonyParams, Convergence, Progress, moves_allowed, run_colony
 from planner.errors import CellError, NoPathError, ParameterError, PlanCancelled, TurnError
+from planner.estimate import DroughtEstimate, EstimateParams, drought_estimate
 from planner.factors import map_factors, move_weights
 from planner.grid import WATER, Cell, FieldGrid
 from planner.irrigation import (
@@ -60,6 +61,7 @@ class PlanParams:
     risk_decay: float = 0.5
     risk_floor: float = 0.05
     lookahead: int | None = None
+    estimate: EstimateParams = field(default_factory=EstimateParams)
 
     def __post_init__(self) -> None:
         for name in ("first_weights", "later_weights"):
@@ -82,12 +84,18 @@ class FieldState:
 
     ``visits``: earlier cruises that irrigated each cell; ``measured``: the latest drought
     reading of each cell (NaN where none); ``loss_unexplored``: the decision-table loss of
-    moving into unexplored ground.
+    moving into unexplored ground; ``measured_age_days``: days since each reading was
+    taken (None: all just taken), which the dose's estimate ages them by.
     """
 
     visits: NDArray[np.int64]
     measured: FloatGrid
     loss_unexplored: float = 1.0
+    measured_age_days: FloatGrid | None = None
+
+    def estimate(self, field: FieldGrid, params: EstimateParams | None = None) -> DroughtEstimate:
+        """The best estimate of each cell's drought (`planner.estimate`), for the dose."""
+        return drought_estimate(field, self.measured, self.measured_age_days, params)
 
     @classmethod
     def empty(cls, shape: tuple[int, int]) -> FieldState:
@@ -182,6 +190,8 @@ class RoundResult:
     loss_unexplored: float
     route: Route | None = None
     route_error: str | None = None
+    #: share of the round's litres dosed on cells with no reading of their own
+    estimated_share: float = 0.0
 
     @property
     def ratio(self) -> float:
@@ -236,13 +246,15 @@ def after_cruise(
     """
     params = params or PlanParams()
     visits = state.visits + sprayed
-    measured = state.measured
+    measured, age = state.measured, state.measured_age_days
     if readings is not None:
-        measured = np.where(np.isfinite(readings), readings, measured)
+        fresh = np.isfinite(readings)
+        measured = np.where(fresh, readings, measured)
+        age = None if age is None else np.where(fresh, 0.0, age)
     loss = state.loss_unexplored
     if (field.crop & (visits == 0)).any():
         loss = max(loss * params.risk_decay, params.risk_floor)
-    return FieldState(visits, measured, loss)
+    return FieldState(visits, measured, loss, age)
 
 
 def plan(
@@ -385,12 +397,17 @@ def plan(
             readings[colony.path[:, 0], colony.path[:, 1]] = truth[
                 colony.path[:, 0], colony.path[:, 1]
             ]
-        water = irrigation_plan(field, colony.path, d, p.irrigation, spray_radius=p.spray_radius)
-        crop_d = float(d[crop].sum())
+        # The ants chose the route by the maximum-risk D; the dose follows the best estimate.
+        estimate = state.estimate(field, p.estimate)
+        dose = estimate.dose
+        water = irrigation_plan(field, colony.path, dose, p.irrigation, spray_radius=p.spray_radius)
+        crop_d = float(estimate.mean[crop].sum())
         new_state = after_cruise(field, state, sprayed, readings, p)
         route, route_error = None, None
         if vehicle is not None:
-            water, route, route_error = _drivable(field, colony.path, d, p, vehicle, route_params)
+            water, route, route_error = _drivable(
+                field, colony.path, dose, p, vehicle, route_params
+            )
         results.append(
             RoundResult(
                 round=m + 1,
@@ -399,7 +416,8 @@ def plan(
                 optimal_length=optimal,
                 coverage=float(crop_sprayed.sum()) / crop_total,
                 total_coverage=float((crop & (new_state.visits > 0)).sum()) / crop_total,
-                drought_served=float(d[crop_sprayed].sum()) / crop_d if crop_d else 0.0,
+                drought_served=float(estimate.mean[crop_sprayed].sum()) / crop_d if crop_d else 0.0,
+                estimated_share=_estimated_share(field, crop_sprayed, estimate, p.irrigation),
                 irrigation=water,
                 convergence=colony.convergence,
                 seconds=time.perf_counter() - began,
@@ -437,6 +455,19 @@ def _drivable(
         except NoPathError as exc:
             return water, None, str(exc)
     return water, None, "no refill point beside the water leaves the rover room to turn"
+
+
+def _estimated_share(
+    field: FieldGrid,
+    sprayed: NDArray[np.bool_],
+    estimate: DroughtEstimate,
+    p: IrrigationParams,
+) -> float:
+    """Share of the litres dosed on ``sprayed`` cells that go to cells without a reading."""
+    dose = estimate.dose
+    litres = np.where(sprayed & (dose >= p.dry_threshold), dose, 0.0)
+    total = float(litres.sum())
+    return float(litres[~estimate.measured].sum()) / total if total else 0.0
 
 
 def _offset(callback: Progress, done: int, total: int) -> Progress:
