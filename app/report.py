@@ -105,6 +105,7 @@ def round_to_dict(
         "coverage": round(r.coverage, 6),
         "total_coverage": round(r.total_coverage, 6),
         "drought_served": round(r.drought_served, 6),
+        "estimated_share": round(r.estimated_share, 6),
         "litres": round(water.total_litres, 6),
         "uniform_litres": round(water.uniform_litres, 6),
         "water_saved": round(water.water_saved, 6),

@@ -72,6 +72,7 @@ async def upload_field(
     rotation: Annotated[float, Form(ge=-360, le=360)] = 0.0,
     field_capacity: Annotated[float, Form(gt=0, le=100)] = 35.0,
     wilting_point: Annotated[float, Form(gt=0, le=100)] = 12.0,
+    dry_rate_per_day: Annotated[float, Form(ge=0, le=1)] = 0.05,
     rows: Annotated[int | None, Form(ge=1, le=LIMITS.side)] = None,
     cols: Annotated[int | None, Form(ge=1, le=LIMITS.side)] = None,
 ) -> FieldDetail:
@@ -88,6 +89,7 @@ async def upload_field(
             rotation=rotation,
             field_capacity=field_capacity,
             wilting_point=wilting_point,
+            dry_rate_per_day=dry_rate_per_day,
         )
     except ValueError as exc:
         raise InvalidInput(str(exc).splitlines()[-1]) from None
@@ -107,8 +109,10 @@ def read_field(session: SessionDep, field_id: int) -> FieldDetail:
 
 
 @router.patch("/{field_id:int}", dependencies=[WriteAccess])
-def rename_field(session: SessionDep, field_id: int, data: FieldUpdate) -> FieldDetail:
-    return _detail(fields.rename(session=session, field_id=field_id, name=data.name))
+def update_field(session: SessionDep, field_id: int, data: FieldUpdate) -> FieldDetail:
+    """Rename the field or change its drying rate."""
+    changes = data.model_dump(exclude_none=True)
+    return _detail(fields.update(session=session, field_id=field_id, **changes))
 
 
 @router.delete(

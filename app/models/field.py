@@ -24,4 +24,6 @@ class Field(Base):
     rotation: Mapped[float] = mapped_column(Float, default=0.0)
     field_capacity: Mapped[float] = mapped_column(Float, default=35.0)
     wilting_point: Mapped[float] = mapped_column(Float, default=12.0)
+    #: drought index the soil gains a day without water: ages readings for the dose
+    dry_rate_per_day: Mapped[float] = mapped_column(Float, default=0.05, server_default="0.05")
     created_at: Mapped[datetime] = mapped_column(UTCDateTime(), default=utcnow)

@@ -13,6 +13,11 @@ Rotation = Annotated[
     float, Number, Field(ge=-360, le=360, description="degrees clockwise from north")
 ]
 Percent = Annotated[float, Number, Field(gt=0, le=100, description="volumetric water content, %")]
+DryRate = Annotated[
+    float,
+    Number,
+    Field(ge=0, le=1, description="drought index the soil gains a day without water"),
+]
 
 
 class FieldBase(Strict):
@@ -23,6 +28,7 @@ class FieldBase(Strict):
     rotation: Rotation = 0.0
     field_capacity: Percent = 35.0
     wilting_point: Percent = 12.0
+    dry_rate_per_day: DryRate = 0.05
 
     @model_validator(mode="after")
     def _soil(self) -> FieldBase:
@@ -45,7 +51,10 @@ class FieldCreate(FieldBase):
 
 
 class FieldUpdate(Strict):
-    name: Name
+    """What can change on a field without touching its history (absent: unchanged)."""
+
+    name: Name | None = None
+    dry_rate_per_day: DryRate | None = None
 
 
 class FieldRead(FieldBase):

@@ -34,6 +34,26 @@ class ColonySettings(Strict):
     ] = 30
 
 
+class EstimateSettings(Strict):
+    """How each cell's dose follows its best drought estimate (docs/PLANNER.md section 7);
+    readings age by the field's ``dry_rate_per_day``."""
+
+    prior: Annotated[
+        float, Number, Field(ge=0, le=1, description="drought assumed with no reading at all")
+    ] = 0.5
+    prior_sd: Annotated[
+        float, Number, Field(ge=0, le=1, description="spread of drought before readings")
+    ] = 0.25
+    range_m: Annotated[
+        float, Number, Field(ge=0.001, le=10_000, description="how far a reading informs, m")
+    ] = 5.0
+    dose_quantile: Annotated[
+        float,
+        Number,
+        Field(ge=0.01, le=0.99, description="0.5 waters for the estimate; more, toward its top"),
+    ] = 0.5
+
+
 class PlanCreate(Strict):
     start: Cell
     target: Cell
@@ -48,6 +68,7 @@ class PlanCreate(Strict):
     spray_radius: Annotated[int, Number, Field(ge=0, le=LIMITS.spray_radius)] = 1
     tank_litres: Annotated[float, Number, Field(gt=0, le=10_000)] = 20.0
     litres_per_m2: Annotated[float, Number, Field(gt=0, le=100)] = 1.0
+    estimate: EstimateSettings = EstimateSettings()
 
 
 class PlanStatus(StrEnum):
@@ -125,7 +146,12 @@ class RoundResult(Read):
     ratio: float = Field(description="route length over the shortest possible")
     coverage: float = Field(description="share of crop cells this round passes")
     total_coverage: float = Field(description="share of crop cells passed by rounds so far")
-    drought_served: float
+    drought_served: float = Field(description="estimated drought of the crop sprayed, share")
+    estimated_share: float | None = Field(
+        default=None,
+        description="share of the litres dosed on cells with no reading of their own "
+        "(null: planned before it was reported)",
+    )
     litres: float
     uniform_litres: float = Field(description="litres a uniform dose would need")
     water_saved: float = Field(description="1 - litres / uniform_litres")
@@ -142,6 +168,16 @@ class RoundResult(Read):
     convergence: list[ConvergencePoint]
 
 
+class EstimateUsed(Read):
+    """The dose estimate's settings a plan ran with, the field's drying rate included."""
+
+    prior: float
+    prior_sd: float
+    range_m: float
+    dose_quantile: float
+    dry_rate_per_day: float
+
+
 class PlanSettings(Read):
     """What the plan ran with (the request's settings and the rover's)."""
 
@@ -152,6 +188,7 @@ class PlanSettings(Read):
     pump_l_per_s: float | None = None
     speed: float | None = None
     refill_seconds: float | None = None
+    estimate: EstimateUsed | None = None
 
 
 class PlanRead(Read):

@@ -100,9 +100,19 @@ def count(*, session: Session) -> int:
     return int(session.scalar(select(func.count(Field.id))) or 0)
 
 
-def rename(*, session: Session, field_id: int, name: str) -> Field:
+def update(
+    *,
+    session: Session,
+    field_id: int,
+    name: str | None = None,
+    dry_rate_per_day: float | None = None,
+) -> Field:
+    """Rename a field or change its drying rate (None: unchanged)."""
     field = get(session=session, field_id=field_id)
-    field.name = name
+    if name is not None:
+        field.name = name
+    if dry_rate_per_day is not None:
+        field.dry_rate_per_day = dry_rate_per_day
     return field
 
 

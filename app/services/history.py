@@ -11,7 +11,7 @@ from sqlalchemy.orm import Session
 
 from app.models import Cruise, Field
 from app.services.fields import grid_of
-from app.services.readings import latest_grid
+from app.services.readings import latest_grids
 from planner import FieldGrid, FieldState, PlanParams, after_cruise, drought_grid
 
 
@@ -19,7 +19,7 @@ def field_state(
     *, session: Session, field: Field, grid: FieldGrid, params: PlanParams
 ) -> FieldState:
     """Every recorded cruise replayed in order through `planner.after_cruise` (visits and
-    the maximum-risk loss), with each cell's latest reading."""
+    the maximum-risk loss), with each cell's latest reading and its age now."""
     state = FieldState.empty(grid.shape)
     cruises = session.scalars(
         select(Cruise).where(Cruise.field_id == field.id).order_by(Cruise.ended_at, Cruise.id)
@@ -30,7 +30,8 @@ def field_state(
         sprayed = np.zeros(grid.shape, dtype=bool)
         sprayed[cells[inside, 0], cells[inside, 1]] = True
         state = after_cruise(grid, state, sprayed, params=params)
-    return replace(state, measured=latest_grid(session=session, field=field))
+    measured, age_days = latest_grids(session=session, field=field)
+    return replace(state, measured=measured, measured_age_days=age_days)
 
 
 def drought_map(*, session: Session, field: Field) -> tuple[NDArray[np.float64], FieldGrid, int]:

@@ -21,7 +21,7 @@ from app.schemas.plan import PlanCreate, PlanRead, PlanSettings, PlanStatus, Rou
 from app.services import jobs
 from app.services.fields import grid_of
 from app.services.paging import Window, page
-from planner import ColonyParams, IrrigationParams, PlanParams
+from planner import ColonyParams, EstimateParams, IrrigationParams, PlanParams
 from planner.optimal import require_reachable
 
 
@@ -38,6 +38,7 @@ def planner_params(params: dict[str, Any]) -> PlanParams:
             refill_seconds=params.get("refill_seconds", 60.0),
         ),
         spray_radius=params.get("spray_radius", 1),
+        estimate=EstimateParams(**params.get("estimate", {})),
     )
 
 
@@ -64,6 +65,8 @@ def create(
             "or rounds"
         )
     params = data.model_dump(exclude={"start", "target", "rounds", "algorithm", "seed"})
+    # The field's drying rate as it was when planned: a plan says what it assumed.
+    params["estimate"] |= {"dry_rate_per_day": field.dry_rate_per_day}
     params |= {
         "speed": settings.rover_speed_m_s,
         "pump_l_per_s": settings.pump_l_per_s,

@@ -16,6 +16,7 @@ from pydantic import ValidationError
 from sqlalchemy import Select, func, select
 from sqlalchemy.orm import Session, aliased
 
+from app.db import utcnow
 from app.errors import InvalidInput
 from app.models import Field, Reading
 from app.schemas.reading import ReadingCreate
@@ -216,8 +217,11 @@ def latest_per_sensor(
     return rows, int(total or 0)
 
 
-def latest_grid(*, session: Session, field: Field) -> NDArray[np.float64]:
-    """The latest drought index of every cell (NaN where no reading)."""
+def latest_grids(
+    *, session: Session, field: Field, now: datetime | None = None
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """The latest drought index of every cell and its age in days at ``now`` (default:
+    the present); NaN where no reading."""
     newest = (
         select(Reading.row, Reading.col, func.max(Reading.measured_at).label("at"))
         .where(Reading.field_id == field.id)
@@ -225,7 +229,7 @@ def latest_grid(*, session: Session, field: Field) -> NDArray[np.float64]:
         .subquery()
     )
     stmt = (
-        select(Reading.row, Reading.col, Reading.drought, Reading.id)
+        select(Reading.row, Reading.col, Reading.drought, Reading.measured_at, Reading.id)
         .join(
             newest,
             (Reading.row == newest.c.row)
@@ -236,9 +240,13 @@ def latest_grid(*, session: Session, field: Field) -> NDArray[np.float64]:
         .order_by(Reading.id)
     )
     grid = np.full((field.rows, field.cols), math.nan)
-    for r, c, d, _ in session.execute(stmt):
+    age = np.full((field.rows, field.cols), math.nan)
+    now = now or utcnow()
+    for r, c, d, at, _ in session.execute(stmt):
         grid[r, c] = d
-    return grid
+        # A reading stamped ahead of the server's clock is taken as fresh, never negative.
+        age[r, c] = max((now - at).total_seconds() / 86400.0, 0.0)
+    return grid, age
 
 
 def count(*, session: Session, field_id: int) -> int:

@@ -4,7 +4,8 @@ from pathlib import Path
 import numpy as np
 from fastapi.testclient import TestClient
 
-from planner import GeoReference
+from planner import GeoReference, drought_truth, irrigated_mask
+from planner.maps import bundled_map
 from tests.test_cli import fieldant
 from tests.waiting import wait_job
 
@@ -162,14 +163,24 @@ def test_the_cli_and_the_service_plan_the_same_field_alike(
     cli = json.loads(fieldant(*args).stdout)["results"]
     keys = ("path", "length", "litres", "water_saved", "refills", "coverage")
     assert [{k: r[k] for k in keys} for r in served] == [{k: r[k] for k in keys} for r in cli]
-    # With a simulated sensor, round 2 knows what round 1 read: on the demo farm it
-    # waters less than the cautious round 2 of a plan made before anything is driven.
+    # With a simulated sensor, round 2 knows what round 1 read: on the demo farm its
+    # litres come nearer what the (simulated) soil needs than those of a plan made
+    # before anything is driven, which doses the prior.
     farm = ["plan", "farm", "--rounds", "2", "--ants", "20", "--iterations", "10", "--seed", "0"]
     farm.append("--json")
     known = json.loads(fieldant(*farm).stdout)["results"]
     simulated = json.loads(fieldant(*farm, "--simulate-readings").stdout)["results"]
     assert simulated[0] == {**known[0], "seconds": simulated[0]["seconds"]}
-    assert simulated[1]["litres"] < known[1]["litres"]
+    grid = bundled_map("farm")
+    truth = drought_truth(grid, 0)
+
+    def needed(round_: dict) -> float:
+        cells = irrigated_mask(grid.shape, np.array(round_["path"]), 1) & grid.crop
+        return float(np.where(truth >= 0.2, truth, 0.0)[cells].sum())
+
+    assert abs(simulated[1]["litres"] - needed(simulated[1])) < abs(
+        known[1]["litres"] - needed(known[1])
+    )
 
 
 def test_a_finished_plan_read_again_is_the_same_and_a_new_one_is_its_own(

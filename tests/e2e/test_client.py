@@ -253,7 +253,7 @@ def test_a_generated_client_walks_the_whole_api(
         base_url=server.url, token="wrong", raise_on_unexpected_status=True
     )
     request.addfinalizer(lambda: stranger.get_httpx_client().close())
-    refused = module(gen, "api.fields.rename_field").sync_detailed(
+    refused = module(gen, "api.fields.update_field").sync_detailed(
         client=stranger, field_id=field.id, body=models.FieldUpdate(name="mine now")
     )
     assert parsed(refused, 401, "ErrorBody").type_ == "unauthorized"
