@@ -24,10 +24,12 @@ from planner.factors import map_factors, move_weights
 from planner.grid import WATER, Cell, FieldGrid
 from planner.irrigation import (
     REFILL,
+    SPRAY,
     IrrigationParams,
     IrrigationPlan,
     irrigated_mask,
     irrigation_plan,
+    with_drive_back,
 )
 from planner.optimal import require_reachable, shortest_path
 from planner.route import Route, RouteParams, plan_route
@@ -35,6 +37,7 @@ from planner.vehicle import Vehicle
 
 __all__ = [
     "Algorithm",
+    "Continuation",
     "FieldState",
     "PlanParams",
     "PlanResult",
@@ -45,6 +48,10 @@ __all__ = [
 ]
 
 Algorithm = Literal["bayes", "classic"]
+#: How a plan's rounds follow one another on the ground: ``none``, every round from start
+#: to target; ``return``, each round then drives back to its start, pump off;
+#: ``alternate``, rounds go start to target, then target to start, and so on.
+Continuation = Literal["none", "return", "alternate"]
 FloatGrid = NDArray[np.float64]
 
 
@@ -62,6 +69,7 @@ class PlanParams:
     risk_floor: float = 0.05
     lookahead: int | None = None
     estimate: EstimateParams = field(default_factory=EstimateParams)
+    continuation: Continuation = "none"
 
     def __post_init__(self) -> None:
         for name in ("first_weights", "later_weights"):
@@ -76,6 +84,10 @@ class PlanParams:
             raise ParameterError(f"risk_decay must be in (0, 1], got {self.risk_decay!r}")
         if not (0 < self.risk_floor <= 1):
             raise ParameterError(f"risk_floor must be in (0, 1], got {self.risk_floor!r}")
+        if self.continuation not in ("none", "return", "alternate"):
+            raise ParameterError(
+                f"continuation must be 'none', 'return' or 'alternate', got {self.continuation!r}"
+            )
 
 
 @dataclass(frozen=True)
@@ -274,6 +286,11 @@ def plan(
 ) -> PlanResult:
     """Plan ``rounds`` cruises from ``start`` to ``target``.
 
+    ``params.continuation`` says how the rounds follow one another on the ground: with
+    ``"alternate"`` every second round runs from ``target`` back to ``start``; with
+    ``"return"`` each round's irrigation plan (and route) ends with the shortest drive
+    back to its start, pump off.
+
     ``state`` carries the field's history (default: nothing explored, no readings);
     ``truth``, when given, is read at every cell of each cruise's path as a simulated
     sensor. ``callback(done, total, best_length)`` is called after every iteration with
@@ -351,6 +368,10 @@ def plan(
     results: list[RoundResult] = []
     for m in range(rounds):
         began = time.perf_counter()
+        # Where this round sets off and ends (``alternate``: every other round comes back).
+        here, there = (
+            (target, start) if p.continuation == "alternate" and m % 2 else (start, target)
+        )
         history = bool(state.visits.any()) or m > 0
         if algorithm == "classic":
             weights, kappa, use_risk = (1.0, 0.0, 0.0, 0.0), 0.0, False
@@ -362,7 +383,7 @@ def plan(
         eta = move_weights(
             field,
             factors,
-            target,
+            there,
             weights=weights,
             beta=p.colony.beta,
             wmap=w,
@@ -377,8 +398,8 @@ def plan(
             progress = _offset(callback, done, rounds * iterations)
         colony = run_colony(
             field,
-            start,
-            target,
+            here,
+            there,
             eta,
             info,
             p.colony,
@@ -400,13 +421,14 @@ def plan(
         # The ants chose the route by the maximum-risk D; the dose follows the best estimate.
         estimate = state.estimate(field, p.estimate)
         dose = estimate.dose
-        water = irrigation_plan(field, colony.path, dose, p.irrigation, spray_radius=p.spray_radius)
+        back = shortest_path(field, there, here)[1] if p.continuation == "return" else None
+        water = _water(field, colony.path, dose, p, back=back)
         crop_d = float(estimate.mean[crop].sum())
         new_state = after_cruise(field, state, sprayed, readings, p)
         route, route_error = None, None
         if vehicle is not None:
             water, route, route_error = _drivable(
-                field, colony.path, dose, p, vehicle, route_params
+                field, colony.path, dose, p, vehicle, route_params, back
             )
         results.append(
             RoundResult(
@@ -438,23 +460,50 @@ def _drivable(
     p: PlanParams,
     vehicle: Vehicle,
     route_params: RouteParams | None,
+    back: NDArray[np.int64] | None,
 ) -> tuple[IrrigationPlan, Route | None, str | None]:
     """The irrigation plan and its route, refilling elsewhere where the rover cannot turn."""
     avoid: frozenset[tuple[int, int]] = frozenset()
     for _ in range(6):
-        water = irrigation_plan(
-            field, path, drought, p.irrigation, spray_radius=p.spray_radius, avoid_refills=avoid
-        )
+        water = _water(field, path, drought, p, back=back, avoid=avoid)
         try:
             return water, plan_route(field, water, vehicle=vehicle, params=route_params), None
         except TurnError as exc:
-            refills = {tuple(map(int, c)) for c in water.cells[water.action == REFILL]}
-            if exc.cell not in refills:
+            refill = _refill_of_turn(water, exc.cell)
+            if refill is None:
                 return water, None, str(exc)
-            avoid = avoid | {exc.cell}
+            avoid = avoid | {refill}
         except NoPathError as exc:
             return water, None, str(exc)
     return water, None, "no refill point beside the water leaves the rover room to turn"
+
+
+def _refill_of_turn(water: IrrigationPlan, cell: tuple[int, int]) -> tuple[int, int] | None:
+    """The refill point whose detour (from the cell it leaves the route at, to the water
+    and back) needs the turn at ``cell``, or None when no detour does."""
+    sprays = np.flatnonzero(water.action == SPRAY)
+    for k in np.flatnonzero(water.action == REFILL):
+        left = sprays[sprays < k].max(initial=0)
+        back = sprays[sprays > k].min(initial=len(water.cells) - 1)
+        if cell in {tuple(map(int, c)) for c in water.cells[left : back + 1]}:
+            return int(water.cells[k, 0]), int(water.cells[k, 1])
+    return None
+
+
+def _water(
+    field: FieldGrid,
+    path: NDArray[np.int64],
+    dose: FloatGrid,
+    p: PlanParams,
+    *,
+    back: NDArray[np.int64] | None,
+    avoid: frozenset[tuple[int, int]] = frozenset(),
+) -> IrrigationPlan:
+    """The round's irrigation plan, and the drive ``back`` to its start after it."""
+    water = irrigation_plan(
+        field, path, dose, p.irrigation, spray_radius=p.spray_radius, avoid_refills=avoid
+    )
+    return water if back is None else with_drive_back(water, back, field.cell_size)
 
 
 def _estimated_share(

@@ -18,7 +18,7 @@ rover for ``refill_seconds`` with the pump off.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, fields, replace
 
 import numpy as np
 from numpy.typing import NDArray
@@ -39,6 +39,7 @@ __all__ = [
     "IrrigationPlan",
     "irrigated_mask",
     "irrigation_plan",
+    "with_drive_back",
 ]
 
 SPRAY, DETOUR, REFILL, RETURN = 0, 1, 2, 3
@@ -107,6 +108,30 @@ class IrrigationPlan:
     def water_saved(self) -> float:
         """Share of water saved against uniform irrigation (D = 1) of the same cells."""
         return 1.0 - self.total_litres / self.uniform_litres if self.uniform_litres else 0.0
+
+
+def with_drive_back(
+    plan: IrrigationPlan, way: NDArray[np.int64], cell_size: float
+) -> IrrigationPlan:
+    """``plan`` followed by ``way`` (cells from its last cell on), pump off (`RETURN`).
+
+    A cruise that ends where it began: the next one can set off from there.
+    """
+    back = np.asarray(way, dtype=np.int64).reshape(-1, 2)[1:]
+    if not len(back):
+        return plan
+    cells = np.concatenate([plan.cells, back])
+    steps = np.hypot(*np.diff(cells[len(plan.cells) - 1 :], axis=0).T) * cell_size
+    zeros = np.zeros(len(back))
+    return replace(
+        plan,
+        cells=cells,
+        metres=np.concatenate([plan.metres, plan.driven_metres + np.cumsum(steps)]),
+        litres=np.concatenate([plan.litres, zeros]),
+        flow=np.concatenate([plan.flow, zeros]),
+        dwell=np.concatenate([plan.dwell, zeros]),
+        action=np.concatenate([plan.action, np.full(len(back), RETURN, dtype=np.int64)]),
+    )
 
 
 def irrigated_mask(

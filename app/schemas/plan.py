@@ -69,6 +69,12 @@ class PlanCreate(Strict):
     tank_litres: Annotated[float, Number, Field(gt=0, le=10_000)] = 20.0
     litres_per_m2: Annotated[float, Number, Field(gt=0, le=100)] = 1.0
     estimate: EstimateSettings = EstimateSettings()
+    continuation: Literal["none", "return", "alternate"] = Field(
+        default="none",
+        description="how the rounds follow one another: 'none', each from start to target; "
+        "'return', each then drives back to its start, pump off; 'alternate', start to "
+        "target, then target to start, ...",
+    )
 
 
 class PlanStatus(StrEnum):
@@ -189,6 +195,7 @@ class PlanSettings(Read):
     speed: float | None = None
     refill_seconds: float | None = None
     estimate: EstimateUsed | None = None
+    continuation: Literal["none", "return", "alternate"] = "none"
 
 
 class PlanRead(Read):

@@ -39,6 +39,7 @@ def planner_params(params: dict[str, Any]) -> PlanParams:
         ),
         spray_radius=params.get("spray_radius", 1),
         estimate=EstimateParams(**params.get("estimate", {})),
+        continuation=params.get("continuation", "none"),
     )
 
 

@@ -5,9 +5,20 @@ import math
 import numpy as np
 import pytest
 
-from planner import FieldState, drought_grid, drought_truth, irrigated_mask, plan
+from planner import (
+    ColonyParams,
+    FieldState,
+    drought_grid,
+    drought_truth,
+    irrigated_mask,
+    plan,
+    shortest_path,
+)
 from planner.cruise import PlanParams, after_cruise
-from planner.maps import generate
+from planner.irrigation import REFILL, RETURN, IrrigationParams
+from planner.maps import bundled_map, generate
+from planner.vehicle import Vehicle
+from tests.data import FARM, FARM_START, FARM_TARGET
 
 from .helpers import grid, small_params
 
@@ -120,3 +131,53 @@ def test_a_given_history_makes_round_one_explore() -> None:
     r = plan(f, f.start, f.target, params=small_params(10, 5), seed=0, state=history).rounds[0]
     assert r.weights == (0.25, 0.25, 0.1, 0.4) and r.loss_unexplored == 0.5
     assert math.isclose(r.total_coverage, 1.0)
+
+
+def test_alternate_rounds_come_back_from_the_target() -> None:
+    farm = bundled_map("farm")
+    params = PlanParams(colony=ColonyParams(ants=20, iterations=10), continuation="alternate")
+    rounds = plan(farm, farm.start, farm.target, rounds=3, params=params, seed=0).rounds
+    ends = [(tuple(r.path[0]), tuple(r.path[-1])) for r in rounds]
+    there, back = (farm.start, farm.target), (farm.target, farm.start)
+    assert ends == [there, back, there]
+
+
+def test_a_returning_round_drives_back_to_its_start_with_the_pump_off() -> None:
+    farm = bundled_map("farm")
+    params = PlanParams(colony=ColonyParams(ants=20, iterations=10), continuation="return")
+    plain = PlanParams(colony=params.colony)
+    back = plan(farm, farm.start, farm.target, params=params, seed=0).rounds[0]
+    one_way = plan(farm, farm.start, farm.target, params=plain, seed=0).rounds[0]
+    water, way = back.irrigation, one_way.irrigation
+    n = len(way.cells)
+    np.testing.assert_array_equal(water.cells[:n], way.cells)
+    assert tuple(water.cells[-1]) == farm.start
+    assert (water.action[n:] == RETURN).all() and water.litres[n:].sum() == 0
+    assert water.total_litres == pytest.approx(way.total_litres)
+    home, _ = shortest_path(farm, farm.target, farm.start)
+    assert water.driven_metres == pytest.approx(way.driven_metres + home * farm.cell_size)
+
+
+def test_a_returning_round_is_driven_back_by_the_rover_model() -> None:
+    farm = bundled_map("farm")
+    params = PlanParams(colony=ColonyParams(ants=20, iterations=10), continuation="return")
+    r = plan(farm, farm.start, farm.target, params=params, seed=0, vehicle=Vehicle()).rounds[0]
+    assert r.route is not None, r.route_error
+    end = r.route.track_cells[-1]
+    assert np.hypot(*(end - np.array(farm.start))) < 1.0
+
+
+def test_a_refill_whose_way_back_has_no_room_to_turn_moves_to_another_point() -> None:
+    # Round 2 comes back along the pond; its tank runs dry two cells before the end and
+    # the nearest refill point, (1, 3), leaves no room to turn back onto the route.
+    f = grid("\n".join(FARM))
+    params = PlanParams(
+        colony=ColonyParams(ants=20, iterations=10),
+        continuation="alternate",
+        irrigation=IrrigationParams(pump_l_per_s=1.5, refill_seconds=1),
+    )
+    r = plan(f, FARM_START, FARM_TARGET, rounds=2, params=params, seed=1, vehicle=Vehicle())
+    second = r.rounds[1]
+    assert second.route is not None, second.route_error
+    refills = second.irrigation.cells[second.irrigation.action == REFILL].tolist()
+    assert refills and [1, 3] not in refills
