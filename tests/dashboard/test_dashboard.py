@@ -66,6 +66,7 @@ def test_map_to_plan_to_rover_to_recorded_cruise(
     page.fill("#plan-form input[name=ants]", "30")
     page.fill("#plan-form input[name=iterations]", "30")
     page.fill("#plan-form input[name=rounds]", "2")
+    page.select_option("#plan-form select[name=dose_quantile]", "0.9")
     page.click("#plan-form button[type=submit]")
     page.wait_for_function(
         "document.getElementById('job-state').textContent.startsWith('done')", timeout=60_000
@@ -76,6 +77,9 @@ def test_map_to_plan_to_rover_to_recorded_cruise(
     field_id = page.evaluate("document.querySelector('#field-list [aria-current=true]').dataset.id")
     plans = httpx.get(f"{stack['url']}/api/fields/{field_id}/plans").json()["items"]
     plan = httpx.get(f"{stack['url']}/api/plans/{plans[-1]['id']}").json()
+    assert plan["params"]["estimate"]["dose_quantile"] == 0.9  # watered toward the top
+    assert plan["params"]["continuation"] == "none"
+    assert "litres on estimated soil" in page.text_content("#metrics")
     path = plan["results"][0]["path"]
     middle = path[len(path) // 2]
     assert pixel(page, *middle) == ROUTE_RGB  # the route is drawn over the map

@@ -28,7 +28,10 @@ async function submit(e) {
       start: cellOf(f.start.value, "Start"), target: cellOf(f.target.value, "Target"),
       rounds: Number(f.rounds.value), algorithm: f.algorithm.value,
       colony: { ants: Number(f.ants.value), iterations: Number(f.iterations.value), alpha: Number(f.alpha.value),
-                beta: Number(f.beta.value), rho: Number(f.rho.value), q0: Number(f.q0.value) },
+                beta: Number(f.beta.value), rho: Number(f.rho.value), q0: Number(f.q0.value),
+                patience: Number(f.patience.value) },
+      continuation: f.continuation.value,
+      estimate: { dose_quantile: Number(f.dose_quantile.value) },
     };
     if (f.seed.value) body.seed = Number(f.seed.value);
     const plan = await api(`/fields/${state.field.id}/plans`, { method: "POST", json: body });

@@ -66,6 +66,7 @@ function showRound() {
     ["coverage this round", `${(100 * r.coverage).toFixed(1)} %`],
     ["coverage in total", `${(100 * r.total_coverage).toFixed(1)} %`],
     ["litres", r.litres.toFixed(1)], ["water saved", `${(100 * r.water_saved).toFixed(1)} %`],
+    ["litres on estimated soil", r.estimated_share == null ? "not reported" : `${(100 * r.estimated_share).toFixed(0)} %`],
     ["refills", r.refills], ["iterations to converge", r.iterations_to_converge],
   ];
   const table = $("metrics");
