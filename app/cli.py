@@ -104,6 +104,28 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--size", type=_cell, help="grid ROWS,COLS an image is scaled to")
     p.add_argument("--json", action="store_true", help="print one JSON object")
 
+    m = sub.add_parser("simulate", help="a season on a map: Bayesian colony against baselines")
+    m.add_argument("map", help="a map file, a bundled map or a generated family (as plan)")
+    m.add_argument("--days", type=_bounded(1, 365), default=30, help="days (default 30)")
+    m.add_argument(
+        "--algorithm",
+        choices=["bayes", "classic", "uniform", "none"],
+        action="append",
+        help="simulate this one (repeat for more; default all four, same weather)",
+    )
+    m.add_argument("--seed", type=_bounded(0, LIMITS.seed), default=0, help="default 0")
+    m.add_argument(
+        "--rover", choices=["none", "sim"], default="none", help="drive through the rover?"
+    )
+    m.add_argument("--start", type=_cell, help="start cell ROW,COL (default: the map's S)")
+    m.add_argument("--target", type=_cell, help="target cell ROW,COL (default: the map's T)")
+    m.add_argument("--ants", type=_bounded(1, LIMITS.ants), default=100)
+    m.add_argument("--iterations", type=_bounded(1, LIMITS.iterations), default=100)
+    m.add_argument("--cell-size", type=_positive_float, help="cell edge in metres")
+    m.add_argument("--size", type=_cell, help="grid ROWS,COLS an image is scaled to")
+    m.add_argument("--json", action="store_true", help="print one JSON object")
+    m.add_argument("--plots", type=Path, help="write PNG plots of the daily series here")
+
     s = sub.add_parser("serve", help="run the web service and dashboard")
     s.add_argument("--host", default="127.0.0.1", help="address to bind (default 127.0.0.1)")
     s.add_argument("--port", type=int, default=8000, help="port (default 8000)")
@@ -199,6 +221,35 @@ def _plan(args: argparse.Namespace) -> int:
     return 0
 
 
+def _simulate(args: argparse.Namespace) -> int:
+    from app.season import ALGORITHMS, render, run_season, write_plots
+
+    if args.rover == "sim":
+        raise UsageError(
+            "--rover sim is not built yet: a season runs through the planner alone (--rover none)"
+        )
+    field = _load(args)
+    start = args.start or field.start
+    target = args.target or field.target
+    if start is None or target is None:
+        raise UsageError("give --start and --target (the map marks no S or T)")
+    runs = run_season(
+        field,
+        field.check_cell(start, "start"),
+        field.check_cell(target, "target"),
+        algorithms=tuple(dict.fromkeys(args.algorithm or ALGORITHMS)),
+        days=args.days,
+        seed=args.seed,
+        colony=ColonyParams(ants=args.ants, iterations=args.iterations),
+    )
+    name = field.name or args.map
+    print(render(name, runs, as_json=args.json, seed=args.seed))
+    if args.plots is not None:
+        for path in write_plots(runs, args.plots, name):
+            print(f"wrote {path}", file=sys.stderr)
+    return 0
+
+
 def _backup(command: str, path: Path) -> int:
     from app.backup import BackupError, backup, restore
     from app.config import get_settings
@@ -230,6 +281,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         args = build_parser().parse_args(argv)
         if args.command == "plan":
             return _plan(args)
+        if args.command == "simulate":
+            return _simulate(args)
         if args.command == "serve":
             from app.serve import TokenError, serve
 

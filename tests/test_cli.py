@@ -86,3 +86,37 @@ def test_a_long_run_shows_progress_on_stderr() -> None:
     assert done.returncode == 0
     assert "iteration " in done.stderr and "best length" in done.stderr
     json.loads(done.stdout)  # progress never leaks into the JSON
+
+
+def test_simulate_a_season_against_its_baselines(tmp_path: Path) -> None:
+    done = fieldant(
+        "simulate",
+        "farm",
+        "--days",
+        "4",
+        "--ants",
+        "10",
+        "--iterations",
+        "5",
+        "--algorithm",
+        "bayes",
+        "--algorithm",
+        "none",
+        "--json",
+        "--plots",
+        str(tmp_path),
+    )
+    assert done.returncode == 0, done.stderr
+    body = json.loads(done.stdout)
+    assert set(body["algorithms"]) == {"bayes", "none"}
+    bayes, none = (body["algorithms"][a] for a in ("bayes", "none"))
+    assert len(bayes["days"]) == 4 and none["totals"]["litres"] == 0
+    assert bayes["totals"]["litres"] > 0 and bayes["totals"]["km"] > 0
+    assert bayes["totals"]["stressed_cell_days"] <= none["totals"]["stressed_cell_days"]
+    for name in ("stressed", "litres", "metres", "coverage"):
+        assert (tmp_path / f"{name}.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    table = fieldant("simulate", "farm", "--days", "2", "--algorithm", "uniform")
+    assert table.returncode == 0 and "stressed cell-days" in table.stdout
+    refused = fieldant("simulate", "farm", "--rover", "sim")
+    assert refused.returncode == 2 and "--rover sim is not built yet" in refused.stderr
+    assert len(refused.stderr.splitlines()) == 1
