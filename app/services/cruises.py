@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from datetime import timedelta
+from typing import Any
 
 import numpy as np
 from sqlalchemy import select
@@ -28,6 +29,15 @@ def list_for_field(
 ) -> tuple[Sequence[Cruise], int]:
     stmt = select(Cruise).where(Cruise.field_id == field_id)
     return page(session, stmt.order_by(Cruise.ended_at, Cruise.id), window)
+
+
+def _litres_per_cell(steps: list[dict[str, Any]]) -> list[list[float]]:
+    per_cell: dict[tuple[int, int], float] = {}
+    for s in steps:
+        if s["litres"] > 0:
+            key = (int(s["row"]), int(s["col"]))
+            per_cell[key] = per_cell.get(key, 0.0) + float(s["litres"])
+    return [[r, c, round(v, 4)] for (r, c), v in per_cell.items()]
 
 
 def simulate(*, session: Session, plan: Plan, number: int) -> Cruise:
@@ -58,7 +68,12 @@ def simulate(*, session: Session, plan: Plan, number: int) -> Cruise:
         readings_taken=len(path),
         started_at=begin,
         ended_at=end,
-        extra={"algorithm": plan.algorithm},
+        extra={
+            "algorithm": plan.algorithm,
+            # Each step's litres on the cell the rover sprays them from (as a driven
+            # cruise's track records them).
+            "litres_per_cell": _litres_per_cell(result["irrigation"]),
+        },
     )
     session.add(cruise)
     session.flush()

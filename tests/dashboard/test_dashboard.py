@@ -134,6 +134,13 @@ def test_map_to_plan_to_rover_to_recorded_cruise(
         timeout=120_000,
     )
     assert "readings" in page.text_content("#cruise-list")
+    page.wait_for_function(
+        "document.getElementById('water-report').textContent.includes('in 1 cruise,')"
+    )
+    href = page.get_attribute("#water-report a", "href")
+    assert href is not None and href.endswith("/water.csv")
+    water = httpx.get(f"{stack['url']}/api/fields/{field_id}/water").json()
+    assert f"{water['total_litres']:.1f} L" in page.text_content("#water-report")
     shot(page, "cruise-recorded")
 
 

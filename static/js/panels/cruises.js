@@ -1,5 +1,5 @@
 // The cruises recorded on a field, and how often each cell was watered.
-import { listAll } from "../api.js";
+import { api, listAll } from "../api.js";
 import { $, ask, on, state } from "../store.js";
 
 let map;
@@ -19,6 +19,21 @@ async function loadCruises() {
   }
   if (!cruises.length) list.innerHTML = "<li class=muted>No cruise recorded yet.</li>";
   map.setLayer("visits", visits);
+  const water = await api(`/fields/${state.field.id}/water`);
+  if (!wanted()) return;
+  const box = $("water-report");
+  box.textContent = cruises.length
+    ? `Water given: ${water.total_litres.toFixed(1)} L in ${water.cruises.length} ` +
+      `cruise${water.cruises.length === 1 ? "" : "s"}, ` +
+      `${(100 * water.water_saved).toFixed(0)} % less than watering every crop cell fully each time; ` +
+      `${water.dry_cells_served} of ${water.dry_cells} dry crop cells reached. `
+    : "";
+  if (cruises.length) {
+    const link = document.createElement("a");
+    link.href = `/api/fields/${state.field.id}/water.csv`;
+    link.textContent = "Download the water report (CSV)";
+    box.append(link);
+  }
 }
 
 export function init(mapView) {
