@@ -22,6 +22,7 @@ from app.jobs.runner import LocalWorkerPool
 from app.migrate import upgrade_to_head
 from app.rover.link import LinkHooks, PumpWiring, RoverLink
 from app.rover.state import Sample
+from app.services.campaigns import CampaignRunner
 from app.timing import ServerTiming
 from app.work import CpuPool
 
@@ -114,6 +115,9 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         if settings.rover_url:
             rover = _rover_link(settings, factory)
             rover.start()
+        campaigns = CampaignRunner(factory, settings, rover, pool, cpu)
+        campaigns.start()
+        app.state.campaigns = campaigns
         app.state.rover = rover
         app.state.settings = settings
         app.state.engine = engine
@@ -128,6 +132,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         try:
             yield
         finally:
+            await campaigns.stop()
             if rover is not None:
                 rover.stop()
             cpu.stop()

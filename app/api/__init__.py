@@ -2,8 +2,8 @@
 
 from fastapi import APIRouter
 
-from app.api import cruises, fields, jobs, missions, plans, readings, rover, water
+from app.api import campaigns, cruises, fields, jobs, missions, plans, readings, rover, water
 
 api_router = APIRouter(prefix="/api")
-for module in (fields, readings, plans, jobs, cruises, missions, rover, water):
+for module in (fields, readings, plans, jobs, cruises, missions, rover, water, campaigns):
     api_router.include_router(module.router)

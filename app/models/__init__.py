@@ -1,5 +1,6 @@
 """ORM models; importing this package registers every table on ``Base.metadata``."""
 
+from app.models.campaign import Campaign
 from app.models.cruise import Cruise
 from app.models.field import Field
 from app.models.job import Job
@@ -7,4 +8,4 @@ from app.models.mission import Mission, MissionSample
 from app.models.plan import Plan
 from app.models.reading import Reading
 
-__all__ = ["Cruise", "Field", "Job", "Mission", "MissionSample", "Plan", "Reading"]
+__all__ = ["Campaign", "Cruise", "Field", "Job", "Mission", "MissionSample", "Plan", "Reading"]

@@ -21,7 +21,7 @@ from app.schemas.plan import PlanCreate, PlanRead, PlanSettings, PlanStatus, Rou
 from app.services import jobs
 from app.services.fields import grid_of
 from app.services.paging import Window, page
-from planner import ColonyParams, EstimateParams, IrrigationParams, PlanParams
+from planner import Cell, ColonyParams, EstimateParams, IrrigationParams, PlanParams
 from planner.optimal import require_reachable
 
 
@@ -43,14 +43,9 @@ def planner_params(params: dict[str, Any]) -> PlanParams:
     )
 
 
-def create(
-    *, session: Session, field: Field, data: PlanCreate, settings: Settings
-) -> tuple[Plan, Job]:
-    """Check the cells and reachability now (a 422, not a failed job), then queue it.
-
-    The rover's cruise speed, pump flow and refill time (server settings) are stored with
-    the plan, so its water, time and routes are the rover's.
-    """
+def check(*, field: Field, data: PlanCreate, settings: Settings) -> tuple[Cell, Cell]:
+    """The request's start and target, once its cells, their connection and its size
+    are checked (a 422 now, not a failed job later)."""
     grid = grid_of(field)
     start = grid.check_cell(data.start, "start")
     target = grid.check_cell(data.target, "target")
@@ -65,6 +60,18 @@ def create(
             f"{settings.max_plan_work / 5e7 / 60:.0f} minutes): use fewer ants, iterations "
             "or rounds"
         )
+    return start, target
+
+
+def create(
+    *, session: Session, field: Field, data: PlanCreate, settings: Settings
+) -> tuple[Plan, Job]:
+    """Check the request (`check`), then queue it.
+
+    The rover's cruise speed, pump flow and refill time (server settings) are stored with
+    the plan, so its water, time and routes are the rover's.
+    """
+    start, target = check(field=field, data=data, settings=settings)
     params = data.model_dump(exclude={"start", "target", "rounds", "algorithm", "seed"})
     # The field's drying rate as it was when planned: a plan says what it assumed.
     params["estimate"] |= {"dry_rate_per_day": field.dry_rate_per_day}

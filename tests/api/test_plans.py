@@ -1,7 +1,9 @@
 import json
+import os
 from pathlib import Path
 
 import numpy as np
+import pytest
 from fastapi.testclient import TestClient
 
 from planner import GeoReference, drought_truth, irrigated_mask
@@ -146,6 +148,10 @@ def test_simulate_errors(client: TestClient) -> None:
     assert client.get(f"/api/fields/{f['id']}/cruises").json()["items"] == []
 
 
+@pytest.mark.skipif(
+    os.environ.get("FIELDANT_TEST_DATABASE") == "postgres",
+    reason="compares the CLI (no database) with the service: once, on SQLite, is enough",
+)
 def test_the_cli_and_the_service_plan_the_same_field_alike(
     client: TestClient, tmp_path: Path
 ) -> None:

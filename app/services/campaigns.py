@@ -1,0 +1,247 @@
+"""Campaigns: plan a round, upload it, start it, wait for its cruise, and again.
+
+The runner is a task in the server's event loop (`CampaignRunner`); every step goes
+through the same services as the HTTP routes (`app.services.plans`, `driving`). A
+campaign never outlives its server silently: at start-up one left running is marked
+interrupted, naming the cruise and step it was at (its mission, if the rover was
+driving, is taken up by the rover link as any mission is).
+"""
+
+from __future__ import annotations
+
+import asyncio
+import logging
+from typing import Any
+
+from anyio.to_thread import run_sync as in_thread
+from sqlalchemy import select
+from sqlalchemy.orm import Session, sessionmaker
+
+from app.config import Settings
+from app.db import get_or_404, session_scope, utcnow
+from app.errors import AppError, Conflict, RoverUnavailable
+from app.jobs import JobBackend
+from app.models import Campaign, Field, Job, Mission
+from app.models.campaign import CANCELLED, COMPLETE, FAILED, FINAL, INTERRUPTED, RUNNING
+from app.models.job import DONE
+from app.models.job import FINAL as JOB_FINAL
+from app.models.mission import COMPLETE as MISSION_COMPLETE
+from app.models.mission import ENDED
+from app.rover.link import RoverLink
+from app.schemas.campaign import CampaignCreate
+from app.schemas.plan import PlanCreate
+from app.services import driving, plans
+from app.work import CpuPool
+from planner import PlannerError
+
+log = logging.getLogger("fieldant.campaigns")
+Factory = sessionmaker[Session]
+POLL_S = 0.25
+
+
+def create(
+    *, session: Session, field: Field, data: CampaignCreate, settings: Settings, link: Any
+) -> Campaign:
+    """Check what can be checked before the first cruise (cells, reachability, a rover)."""
+    plans.check(field=field, data=data.plan, settings=settings)
+    driving.require_link(link)
+    campaign = Campaign(
+        field_id=field.id,
+        cruises=data.cruises,
+        request=data.plan.model_dump(mode="json"),
+        plan_ids=[],
+        mission_ids=[],
+    )
+    session.add(campaign)
+    session.flush()
+    return campaign
+
+
+def get(*, session: Session, campaign_id: int) -> Campaign:
+    return get_or_404(session, Campaign, campaign_id, "campaign")
+
+
+def cancel(*, session: Session, campaign_id: int) -> Campaign:
+    """Stop before the next step (a cruise being driven is finished first)."""
+    campaign = get(session=session, campaign_id=campaign_id)
+    if campaign.state in FINAL:
+        raise Conflict(f"campaign {campaign_id} has ended ({campaign.state})")
+    campaign.cancel_requested = True
+    return campaign
+
+
+def interrupt_orphans(*, session: Session) -> int:
+    """At start-up: campaigns left running by a stopped server are interrupted."""
+    orphans = session.scalars(select(Campaign).where(Campaign.state == RUNNING)).all()
+    for c in orphans:
+        c.state, c.updated_at = INTERRUPTED, utcnow()
+        c.error = (
+            f"the server stopped during cruise {c.done + 1} of {c.cruises} "
+            f"({c.step or 'between cruises'}); start a new campaign to carry on"
+        )
+    return len(orphans)
+
+
+class _Stop(Exception):
+    pass
+
+
+class CampaignRunner:
+    """Runs each campaign as a task in the server's loop; see the module docstring."""
+
+    def __init__(
+        self,
+        factory: Factory,
+        settings: Settings,
+        link: RoverLink | None,
+        jobs: JobBackend,
+        cpu: CpuPool,
+    ) -> None:
+        self.factory, self.settings, self.link, self.jobs, self.cpu = (
+            factory,
+            settings,
+            link,
+            jobs,
+            cpu,
+        )
+        self._tasks: dict[int, asyncio.Task[None]] = {}
+        self._loop: asyncio.AbstractEventLoop | None = None
+
+    def start(self) -> None:
+        """In the lifespan: remember the server's loop, interrupt orphans."""
+        self._loop = asyncio.get_running_loop()
+        with session_scope(self.factory) as s:
+            if interrupt_orphans(session=s):
+                log.warning("campaigns left running by a stopped server marked interrupted")
+
+    def launch(self, campaign_id: int) -> None:
+        """Run a stored campaign (from any thread: routes run in the thread pool)."""
+        assert self._loop is not None, "start() the runner first"
+        self._loop.call_soon_threadsafe(self._spawn, campaign_id)
+
+    def _spawn(self, campaign_id: int) -> None:
+        assert self._loop is not None
+        self._tasks[campaign_id] = self._loop.create_task(
+            self._run(campaign_id), name=f"fieldant-campaign-{campaign_id}"
+        )
+
+    async def stop(self) -> None:
+        for task in self._tasks.values():
+            task.cancel()
+        for task in self._tasks.values():
+            try:
+                await task
+            except (asyncio.CancelledError, Exception):
+                pass
+        self._tasks.clear()
+
+    async def _update(self, campaign_id: int, **values: Any) -> Campaign:
+        def write() -> Campaign:
+            with session_scope(self.factory) as s:
+                c = get(session=s, campaign_id=campaign_id)
+                for k, v in values.items():
+                    setattr(c, k, v)
+                c.updated_at = utcnow()
+                s.flush()
+                s.expunge(c)
+                return c
+
+        return await in_thread(write)
+
+    async def _run(self, campaign_id: int) -> None:
+        c = await self._update(campaign_id)
+        try:
+            for k in range(c.done, c.cruises):
+                c = await self._update(campaign_id)
+                if c.cancel_requested:
+                    raise _Stop
+                await self._cruise(c, k)
+            await self._update(campaign_id, state=COMPLETE, step=None)
+        except _Stop:
+            await self._update(campaign_id, state=CANCELLED, step=None)
+        except asyncio.CancelledError:
+            await self._update(
+                campaign_id, state=INTERRUPTED, error="the server stopped during the campaign"
+            )
+            raise
+        except (AppError, PlannerError) as exc:
+            c = await self._update(campaign_id)
+            await self._update(
+                campaign_id,
+                state=FAILED,
+                error=f"cruise {c.done + 1} of {c.cruises}, {c.step}: {exc}",
+            )
+        except Exception as exc:  # a bug: say so, keep serving
+            log.exception("campaign %s failed", campaign_id)
+            await self._update(
+                campaign_id, state=FAILED, error=f"internal error: {type(exc).__name__}: {exc}"
+            )
+        finally:
+            self._tasks.pop(campaign_id, None)
+
+    async def _cruise(self, c: Campaign, k: int) -> None:
+        request = dict(c.request)
+        if k % 2:  # every other cruise comes back
+            request["start"], request["target"] = request["target"], request["start"]
+        await self._update(c.id, step="planning")
+
+        def queue() -> tuple[int, int]:
+            with session_scope(self.factory) as s:
+                field = s.get(Field, c.field_id)
+                if field is None:
+                    raise Conflict(f"field {c.field_id} was deleted")
+                plan, job = plans.create(
+                    session=s, field=field, data=PlanCreate(**request), settings=self.settings
+                )
+                s.flush()
+                return plan.id, job.id
+
+        plan_id, job_id = await in_thread(queue)
+        await self._update(c.id, plan_ids=[*c.plan_ids, plan_id])
+        self.jobs.notify()
+        job = await self._until(lambda s: _final_job(s, job_id))
+        if job.state != DONE:
+            raise Conflict(f"plan {plan_id} ended {job.state}: {job.error or 'no reason given'}")
+        await self._update(c.id, step="uploading")
+        mission, _ = await driving.upload(
+            factory=self.factory,
+            settings=self.settings,
+            link=self.link,
+            plan_id=plan_id,
+            number=1,
+            cpu=self.cpu,
+        )
+        c = await self._update(c.id, step="starting", mission_ids=[*c.mission_ids, mission.id])
+        await driving.start(factory=self.factory, link=self.link, mission_id=mission.id)
+        await self._update(c.id, step="driving")
+        ended = await self._until(lambda s: _ended_mission(s, mission.id))
+        if ended.state != MISSION_COMPLETE:
+            raise RoverUnavailable(
+                f"mission {mission.id} ended {ended.state}: {ended.reason or 'no reason given'}"
+            )
+        await self._update(c.id, done=k + 1, step=None)
+
+    async def _until(self, probe: Any) -> Any:
+        while True:
+
+            def read() -> Any:
+                with self.factory() as s:
+                    found = probe(s)
+                    if found is not None:
+                        s.expunge(found)
+                    return found
+
+            found = await in_thread(read)
+            if found is not None:
+                return found
+            await asyncio.sleep(POLL_S)
+
+
+def _final_job(s: Session, job_id: int) -> Job | None:
+    job = s.get(Job, job_id)
+    return job if job is not None and job.state in JOB_FINAL else None
+
+
+def _ended_mission(s: Session, mission_id: int) -> Mission | None:
+    mission = s.get(Mission, mission_id)
+    return mission if mission is not None and mission.state in ENDED else None

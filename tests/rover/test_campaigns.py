@@ -1,0 +1,134 @@
+"""Campaigns end to end: `fieldant serve` plans, uploads and drives cruise after cruise on
+`fieldant sim-rover`, streams its progress, stops at a failing step and never outlives a
+killed server silently."""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import httpx
+import pytest
+
+from tests.data import FARM
+from tests.rovers import sim_rover
+from tests.server import Server, free_port, free_udp_port
+from tests.waiting import wait_for
+
+from .test_missions_api import ENV, LAT0, LON0, START, TARGET, connected, rover_args
+
+pytestmark = pytest.mark.slow
+
+REQUEST = {
+    "cruises": 2,
+    "plan": {
+        "start": list(START),
+        "target": list(TARGET),
+        "seed": 1,
+        "colony": {"ants": 20, "iterations": 10},
+    },
+}
+
+
+@pytest.fixture
+def served(tmp_path: Path) -> Iterator[tuple[Server, int]]:
+    port = free_udp_port()
+    server = Server(tmp_path, free_port(), FIELDANT_ROVER_URL=f"udpin://127.0.0.1:{port}", **ENV)
+    server.start()
+    (tmp_path / "farm.txt").write_text("\n".join(FARM) + "\n")
+    try:
+        yield server, port
+    finally:
+        server.stop()
+
+
+def a_field(api: httpx.Client) -> dict[str, Any]:
+    body = {"name": "plot", "grid": FARM, "lat": LAT0, "lon": LON0}
+    return api.post("/api/fields", json=body).json()  # type: ignore[no-any-return]
+
+
+def ended(api: httpx.Client, campaign_id: int) -> dict[str, Any] | None:
+    c = api.get(f"/api/campaigns/{campaign_id}").json()
+    return c if c["state"] != "running" else None
+
+
+def test_a_campaign_drives_its_cruises_there_and_back_and_streams_its_steps(
+    served: tuple[Server, int], tmp_path: Path, request: pytest.FixtureRequest
+) -> None:
+    server, port = served
+    api = server.client()
+    request.addfinalizer(api.close)
+    with sim_rover(*rover_args(tmp_path), speedup=8, port=port):
+        wait_for(lambda: connected(api), 20, "the rover link")
+        field = a_field(api)
+        posted = api.post(f"/api/fields/{field['id']}/campaigns", json=REQUEST)
+        assert posted.status_code == 202, posted.text
+        campaign = posted.json()
+        assert posted.headers["location"] == f"/api/campaigns/{campaign['id']}"
+        steps = []
+        with api.stream("GET", f"/api/campaigns/{campaign['id']}/events", timeout=300) as s:
+            for line in s.iter_lines():
+                if line.startswith("data: "):
+                    steps.append(json.loads(line[6:]))
+        end = steps[-1]
+        assert end["state"] == "complete", end
+        assert end["done"] == 2 and len(end["plan_ids"]) == 2 and len(end["mission_ids"]) == 2
+        # Snapshots every 0.5 s: a step shorter than that (planning this field) may fall
+        # between two; each cruise's drive does not.
+        seen = {(e["done"], e["step"]) for e in steps}
+        assert {(0, "driving"), (1, "driving"), (2, None)} <= seen
+        assert seen & {(1, "planning"), (1, "uploading"), (1, "starting")}
+    plans = [api.get(f"/api/plans/{p}").json() for p in end["plan_ids"]]
+    assert [(p["start"], p["target"]) for p in plans] == [
+        (list(START), list(TARGET)),
+        (list(TARGET), list(START)),
+    ]
+    # The second cruise was planned from the first one's record: the maximum-risk rule
+    # had moved on, and the readings the rover took aged into its dose.
+    assert plans[1]["results"][0]["loss_unexplored"] == 0.5
+    assert plans[1]["results"][0]["estimated_share"] < 1.0
+    cruises = api.get(f"/api/fields/{field['id']}/cruises").json()["items"]
+    assert [(c["mode"], c["status"]) for c in cruises] == [("driven", "complete")] * 2
+
+
+def test_a_failing_step_stops_the_campaign_and_says_which(
+    served: tuple[Server, int], tmp_path: Path, request: pytest.FixtureRequest
+) -> None:
+    server, port = served
+    far = f"{LAT0 + 0.01},{LON0}"  # about 1.1 km north of the field
+    api = server.client()
+    request.addfinalizer(api.close)
+    with sim_rover(*rover_args(tmp_path, home=far), port=port):
+        wait_for(lambda: connected(api, near=(LAT0 + 0.01, LON0)), 20, "the far rover")
+        field = a_field(api)
+        campaign = api.post(f"/api/fields/{field['id']}/campaigns", json=REQUEST).json()
+        end = wait_for(lambda: ended(api, campaign["id"]), 60, "the campaign")
+    assert end["state"] == "failed" and end["done"] == 0
+    assert end["error"].startswith("cruise 1 of 2, uploading: the first waypoint is")
+    assert len(end["plan_ids"]) == 1 and end["mission_ids"] == []
+    refused = api.post(f"/api/campaigns/{campaign['id']}/cancel")
+    assert refused.status_code == 409 and "has ended (failed)" in refused.json()["detail"]
+
+
+def test_a_campaign_of_a_killed_server_is_marked_interrupted_at_the_next_start(
+    served: tuple[Server, int], tmp_path: Path
+) -> None:
+    server, port = served
+    with sim_rover(*rover_args(tmp_path), speedup=1, port=port):
+        with server.client() as api:
+            wait_for(lambda: connected(api), 20, "the rover link")
+            field = a_field(api)
+            campaign = api.post(f"/api/fields/{field['id']}/campaigns", json=REQUEST).json()
+            wait_for(
+                lambda: api.get(f"/api/campaigns/{campaign['id']}").json()["step"] == "driving",
+                60,
+                "the first cruise under way",
+            )
+        server.kill()
+        server.start()
+        with server.client() as api:
+            after = api.get(f"/api/campaigns/{campaign['id']}").json()
+    assert after["state"] == "interrupted"
+    assert after["error"].startswith("the server stopped during cruise 1 of 2 (driving)")
