@@ -206,3 +206,18 @@ def test_a_finished_plan_read_again_is_the_same_and_a_new_one_is_its_own(
     served = client.get(f"/api/plans/{new['id']}").json()
     assert served["field_id"] == other["id"] and served["start"] == [6, 11]
     assert served["results"][0]["path"][0] == [6, 11]
+
+
+def test_continuing_rounds_come_back_or_drive_back(client: TestClient) -> None:
+    f = make_field(client)
+    results = {}
+    for how in ("alternate", "return"):
+        body = small_plan(rounds=2, continuation=how, seed=2)
+        plan = client.post(f"/api/fields/{f['id']}/plans", json=body).json()
+        wait_job(client, plan["job"]["id"])
+        results[how] = client.get(f"/api/plans/{plan['id']}").json()
+        assert results[how]["params"]["continuation"] == how
+    back = results["alternate"]["results"][1]
+    assert back["path"][0] == [6, 11] and back["path"][-1] == [0, 2]
+    home = results["return"]["results"][0]["irrigation"]
+    assert [home[-1]["row"], home[-1]["col"]] == [0, 2] and home[-1]["action"] == "return"

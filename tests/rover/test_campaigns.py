@@ -34,8 +34,16 @@ REQUEST = {
 
 @pytest.fixture
 def served(tmp_path: Path) -> Iterator[tuple[Server, int]]:
+    # The first waypoint may be at most 3 m from the rover (the default is 50 m, more
+    # than this field): every cruise must set off where the one before it ended.
     port = free_udp_port()
-    server = Server(tmp_path, free_port(), FIELDANT_ROVER_URL=f"udpin://127.0.0.1:{port}", **ENV)
+    server = Server(
+        tmp_path,
+        free_port(),
+        FIELDANT_ROVER_URL=f"udpin://127.0.0.1:{port}",
+        FIELDANT_MAX_FIRST_WAYPOINT_M="3",
+        **ENV,
+    )
     server.start()
     (tmp_path / "farm.txt").write_text("\n".join(FARM) + "\n")
     try:

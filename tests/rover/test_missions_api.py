@@ -56,6 +56,19 @@ def stack(tmp_path_factory: pytest.TempPathFactory) -> Iterator[dict[str, Any]]:
         server.stop()
 
 
+@pytest.fixture(autouse=True)
+def rover_gone_after(request: pytest.FixtureRequest) -> Iterator[None]:
+    """After a test on the module's server, wait until its link has lost that test's
+    rover: otherwise the next test's `connected` can pass on the stale state of a rover
+    that has exited (it stood on the same start cell), and its first upload goes to the
+    dead rover's address (a CI flake: "the upload ... timed out")."""
+    yield
+    if "stack" not in request.fixturenames:
+        return
+    api: httpx.Client = request.getfixturevalue("stack")["api"]
+    wait_for(lambda: not api.get("/api/rover").json()["connected"], 15, "the rover to be gone")
+
+
 def start_cell_home() -> str:
     lat, lon = GeoReference(LAT0, LON0, 1.0).cell_to_latlon([START[0]], [START[1]])
     return f"{lat[0]},{lon[0]}"
@@ -470,58 +483,3 @@ def test_a_rover_creeping_during_a_stop_is_disarmed_and_armed_for_the_next_part(
     log = stack["server"].log.read_text()
     assert "moving during a stop" in log and "disarming it until the next part" in log
     assert "could not disarm" not in log
-
-
-def test_an_alternating_plans_next_round_sets_off_where_the_last_one_ended(
-    tmp_path: Path,
-) -> None:
-    # The first waypoint may be at most 3 m from the rover (the default is 50 m, more
-    # than this field): after round 1 the rover is at the target, 15 m from the start.
-    port = free_udp_port()
-    server = Server(
-        tmp_path,
-        free_port(),
-        FIELDANT_ROVER_URL=f"udpin://127.0.0.1:{port}",
-        FIELDANT_MAX_FIRST_WAYPOINT_M="3",
-        **ENV,
-    )
-    server.start()
-    (tmp_path / "farm.txt").write_text("\n".join(FARM) + "\n")
-    try:
-        with server.client() as api:
-            field = api.post(
-                "/api/fields", json={"name": "plot", "grid": FARM, "lat": LAT0, "lon": LON0}
-            ).json()
-
-            def planned(continuation: str) -> dict[str, Any]:
-                body = {
-                    "start": list(START),
-                    "target": list(TARGET),
-                    "rounds": 2,
-                    "seed": 1,
-                    "colony": {"ants": 20, "iterations": 10},
-                    "continuation": continuation,
-                }
-                plan = api.post(f"/api/fields/{field['id']}/plans", json=body).json()
-                wait_for(
-                    lambda: api.get(f"/api/jobs/{plan['job']['id']}").json()["state"] == "done",
-                    60,
-                    "the plan",
-                )
-                return api.get(f"/api/plans/{plan['id']}").json()  # type: ignore[no-any-return]
-
-            alternate, plain = planned("alternate"), planned("none")
-            second = alternate["results"][1]
-            assert second["path"][0] == list(TARGET) and second["path"][-1] == list(START)
-            with sim_rover(*rover_args(tmp_path), speedup=4, port=port):
-                wait_for(lambda: connected(api), 20, "the rover link")
-                mission = api.post(f"/api/plans/{alternate['id']}/rounds/1/mission").json()
-                api.post(f"/api/missions/{mission['id']}/start").raise_for_status()
-                done = wait_for(lambda: ended(api, mission["id"]), 180, "round 1", every=0.2)
-                assert done["state"] == "complete"
-                refused = api.post(f"/api/plans/{plain['id']}/rounds/2/mission")
-                assert refused.status_code == 409 and "m from the rover" in refused.text
-                up = api.post(f"/api/plans/{alternate['id']}/rounds/2/mission")
-                assert up.status_code == 201, up.text
-    finally:
-        server.stop()
