@@ -13,11 +13,9 @@ import httpx
 import pytest
 
 from tests.data import FARM
-from tests.rovers import sim_rover
+from tests.rovers import ENV, LAT0, LON0, START, TARGET, connected, rover_args, sim_rover
 from tests.server import Server, free_port, free_udp_port
 from tests.waiting import wait_for
-
-from .test_missions_api import ENV, LAT0, LON0, START, TARGET, connected, rover_args
 
 pytestmark = pytest.mark.slow
 

@@ -19,23 +19,21 @@ import numpy as np
 import pytest
 
 from planner import GeoReference, drought_truth, parse_text
-from tests.data import FARM, FARM_START, FARM_TARGET
-from tests.rovers import sim_rover
+from tests.data import FARM
+from tests.rovers import (
+    ENV,
+    LAT0,
+    LON0,
+    START,
+    TARGET,
+    connected,
+    rover_args,
+    sim_rover,
+)
 from tests.server import Server, free_port, free_udp_port
 from tests.waiting import wait_for
 
 pytestmark = pytest.mark.slow
-
-LAT0, LON0 = 20.0, 110.0
-START, TARGET = FARM_START, FARM_TARGET
-ENV = {
-    "FIELDANT_ROVER_TIMEOUT_S": "3",
-    "FIELDANT_ROVER_LOST_TIMEOUT_S": "6",
-    "FIELDANT_REFILL_SECONDS": "1",
-    "FIELDANT_PUMP_L_PER_S": "1.5",
-    "FIELDANT_DEMO_FIELD": "false",
-    "FIELDANT_LOG_LEVEL": "info",
-}
 
 
 def make_server(data: Path, port: int) -> Server:
@@ -69,25 +67,6 @@ def rover_gone_after(request: pytest.FixtureRequest) -> Iterator[None]:
     wait_for(lambda: not api.get("/api/rover").json()["connected"], 15, "the rover to be gone")
 
 
-def start_cell_home() -> str:
-    lat, lon = GeoReference(LAT0, LON0, 1.0).cell_to_latlon([START[0]], [START[1]])
-    return f"{lat[0]},{lon[0]}"
-
-
-def rover_args(data: Path, *extra: str, home: str | None = None) -> list[str]:
-    return [
-        "--home",
-        home or start_cell_home(),
-        "--heading",
-        "135",
-        "--truth-map",
-        str(data / "farm.txt"),
-        "--truth-georef",
-        f"{LAT0},{LON0},1,0",
-        *extra,
-    ]
-
-
 def planned_round(api: httpx.Client) -> tuple[dict[str, Any], dict[str, Any]]:
     field = api.post(
         "/api/fields", json={"name": "plot", "grid": FARM, "lat": LAT0, "lon": LON0}
@@ -103,19 +82,6 @@ def planned_round(api: httpx.Client) -> tuple[dict[str, Any], dict[str, Any]]:
         lambda: api.get(f"/api/jobs/{plan['job']['id']}").json()["state"] == "done", 60, "the plan"
     )
     return field, api.get(f"/api/plans/{plan['id']}").json()
-
-
-def connected(api: httpx.Client, near: tuple[float, float] | None = None) -> dict[str, Any] | None:
-    """The rover's state once it is linked, homed, and (a fresh simulator) near ``near``."""
-    state = api.get("/api/rover").json()
-    known = ("home", "lat", "heading", "mode", "armed", "pump")
-    if not (state["connected"] and all(state[k] is not None for k in known)):
-        return None
-    if near is None:
-        lat, lon = (float(x) for x in start_cell_home().split(","))
-        near = (lat, lon)
-    close = abs(state["lat"] - near[0]) < 1e-4 and abs(state["lon"] - near[1]) < 1e-4
-    return state if close else None
 
 
 def ended(api: httpx.Client, mission_id: int) -> dict[str, Any] | None:
