@@ -1,14 +1,10 @@
 from __future__ import annotations
 
-import asyncio
-import json
-from collections.abc import AsyncIterator
-
 from fastapi import APIRouter, Request, Response, status
-from fastapi.concurrency import run_in_threadpool
 from fastapi.responses import StreamingResponse
 
 from app.api.contract import errors, event_stream, location
+from app.api.events import snapshot_events
 from app.deps import SessionDep, SettingsDep, WriteAccess
 from app.models import Campaign
 from app.models.campaign import FINAL
@@ -85,25 +81,4 @@ def campaign_events(request: Request, session: SessionDep, campaign_id: int) -> 
             found = campaigns.get(session=s, campaign_id=campaign_id)
             return CampaignRead.model_validate(found).model_dump(mode="json")
 
-    async def stream() -> AsyncIterator[str]:
-        last: dict[str, object] | None = None
-        idle = 0.0
-        while True:
-            if await request.is_disconnected():
-                return
-            now = await run_in_threadpool(snapshot)
-            if now != last:
-                last, idle = now, 0.0
-                yield f"event: progress\ndata: {json.dumps(now)}\n\n"
-            elif idle >= 15:
-                idle = 0.0
-                yield ": keep-alive\n\n"
-            if now["state"] in FINAL:
-                yield f"event: end\ndata: {json.dumps(now)}\n\n"
-                return
-            await asyncio.sleep(0.5)
-            idle += 0.5
-
-    return StreamingResponse(
-        stream(), media_type="text/event-stream", headers={"Cache-Control": "no-cache"}
-    )
+    return snapshot_events(request, snapshot, lambda now: now["state"] in FINAL, 0.5)

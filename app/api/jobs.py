@@ -1,14 +1,10 @@
 from __future__ import annotations
 
-import asyncio
-import json
-from collections.abc import AsyncIterator
-
 from fastapi import APIRouter, Request
-from fastapi.concurrency import run_in_threadpool
 from fastapi.responses import StreamingResponse
 
 from app.api.contract import errors, event_stream
+from app.api.events import snapshot_events
 from app.deps import SessionDep, SettingsDep, WriteAccess
 from app.models import Job
 from app.models.job import FINAL
@@ -55,25 +51,4 @@ def job_events(
                 mode="json"
             )
 
-    async def stream() -> AsyncIterator[str]:
-        last: dict[str, object] | None = None
-        idle = 0.0
-        while True:
-            if await request.is_disconnected():
-                return
-            now = await run_in_threadpool(snapshot)
-            if now != last:
-                last, idle = now, 0.0
-                yield f"event: progress\ndata: {json.dumps(now)}\n\n"
-            elif idle >= 15:
-                idle = 0.0
-                yield ": keep-alive\n\n"
-            if now["state"] in FINAL:
-                yield f"event: end\ndata: {json.dumps(now)}\n\n"
-                return
-            await asyncio.sleep(interval)
-            idle += interval
-
-    return StreamingResponse(
-        stream(), media_type="text/event-stream", headers={"Cache-Control": "no-cache"}
-    )
+    return snapshot_events(request, snapshot, lambda now: now["state"] in FINAL, interval)
