@@ -77,17 +77,19 @@ def distance_to_route(lat: float, lon: float, items: list[MissionItemSpec]) -> f
 def past_waypoint(items: list[MissionItemSpec], seq: int, lat: float, lon: float) -> float | None:
     """How far (metres) ``lat, lon`` lies beyond waypoint ``seq`` along the leg into it.
 
-    None when item ``seq`` is not a waypoint with a leg into it and one out of it (the
-    last waypoint of a part is a stop PX4 brakes onto: it is never passed).
+    None when item ``seq`` is not a waypoint with a leg into it (the first waypoint of a
+    part is where the rover sets off).
 
     PX4 (the SITL build, PX4 main of August 2025) accepts a waypoint only inside its
     acceptance radius; a rover that passes one wider (it cut the corner before, or set
     off facing away) circles back to it, or, once more than the pure-pursuit lookahead
     beyond it, follows the leg's extension for good. ArduPilot and later PX4 take a
     waypoint as passed once the rover crosses the line through it square to the leg;
-    the link does that for PX4 (`RoverLink._move_on`)."""
+    the link does that for PX4 (`RoverLink._move_on`). The last waypoint of a part is a
+    stop PX4 brakes onto, and usually stops 0.2-0.5 m short of; once in SITL it came in
+    on a 45-degree turn 0.95 m before the stop, missed it and drove straight on."""
     nav = [k for k, it in enumerate(items) if it.command == NAV_WAYPOINT]
-    if seq not in nav or nav.index(seq) in (0, len(nav) - 1):
+    if seq not in nav or nav.index(seq) == 0:
         return None
     prev, wp = items[nav[nav.index(seq) - 1]], items[seq]
     east_per_deg = _M_PER_DEG * math.cos(math.radians(lat))

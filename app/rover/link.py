@@ -33,6 +33,7 @@ from app.errors import Conflict, RoverUnavailable
 from app.rover.builder import set_off_from
 from app.rover.guard import KeepOut, distance_to_route, past_waypoint, rest_of_part
 from app.rover.protocol import (
+    DO_SET_ACTUATOR,
     MISSION_RESULTS,
     NAV_WAYPOINT,
     MissionItemSpec,
@@ -375,12 +376,41 @@ class RoverLink:
         if beyond is None or beyond < PASSED_M:
             return
         rec.moved_on = (self._uploads, seq)
+        active = self.active
+        if all(it.command != NAV_WAYPOINT for it in self._on_vehicle[seq + 1 :]):
+            if active is None:
+                return
+            log.info(
+                "rover passed the stop at item %d of part %d outside PX4's acceptance "
+                "radius: held where it is",
+                seq,
+                rec.part + 1,
+            )
+            rec.advancing = True
+            self._hold_task = self._loop.create_task(self._stop_past_end(rec, active))
+            return
         log.info(
             "rover passed item %d of part %d outside PX4's acceptance radius: going on",
             seq,
             rec.part + 1,
         )
         self._send(self._set_current(rec, seq + 1, self._uploads))
+
+    async def _stop_past_end(self, rec: Recording, active: ActiveMission) -> None:
+        """End a part whose last waypoint the rover passed wide of, as PX4 would have on
+        reaching it: HOLD, the pump as the part's closing item sets it, then its stop.
+        PX4 itself drives straight on for good (SITL: a 45-degree turn 0.95 m before a
+        spray stop, missed; 3.8 m on, spraying, then the guard's 12 m loop back)."""
+        try:
+            await self._hold_vehicle()
+            closing = self._on_vehicle[-1] if self._on_vehicle else None
+            if closing is not None and closing.command == DO_SET_ACTUATOR:
+                with contextlib.suppress(Exception):
+                    await self._set_pump(closing.param1)
+        except BaseException:
+            rec.advancing = False
+            raise
+        await self._advance(rec, active)
 
     async def _set_current(self, rec: Recording, seq: int, upload: int) -> None:
         """Send one MISSION_SET_CURRENT for ``seq``, and nothing after it.

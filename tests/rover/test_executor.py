@@ -175,3 +175,19 @@ def test_set_off_from_the_rover_the_loop_is_driven_corner_by_corner() -> None:
         radius = 1.3 if seq < 6 else 0.55  # the loop's corners, then its last waypoint
         assert math.hypot(north - n, east - e) < radius, (seq, north, east)
     assert ex.finished
+
+
+def test_a_missed_stop_is_passed_and_driven_on_from_until_hold() -> None:
+    # The fault PX4 showed once: the last waypoint is passed without being taken.
+    ex = Executor(Vehicle(), local, State(0.0, 0.0, 0.0), miss_stop=True)
+    ex.load([item(0, p.DO_CHANGE_SPEED, 1, 1.0), wp(1, 0.0), wp(2, 6.0)])
+    assert ex.start()
+    run(ex, 15)
+    assert not ex.finished and ex.state.north > 9.0  # on along the leg, never stopping
+    ex.hold()
+    run(ex, 5)
+    assert ex.state.speed < 1e-3
+    ex.load([item(0, p.DO_CHANGE_SPEED, 1, 1.0), wp(1, ex.state.north), wp(2, 20.0)])
+    assert ex.start()
+    run(ex, 20)
+    assert ex.finished and abs(ex.state.north - 20.0) < 0.55  # once: the next stop is taken

@@ -165,10 +165,10 @@ def test_the_turn_back_keeps_out_of_obstacles_when_another_turn_can() -> None:
 
 def test_how_far_past_a_waypoint_the_rover_is_along_the_leg_into_it() -> None:
     # Item 4 (10 m east) is a corner-free waypoint between two legs: 1 m beyond it,
-    # whatever the side; 2 m before it is -2. The first and the last waypoint of a part
-    # are never passed (the start, and a stop PX4 brakes onto).
+    # whatever the side; 2 m before it is -2. The first waypoint of a part is never
+    # passed (the rover sets off from it); the last, a stop, can be (PX4 missed one).
     assert past_waypoint(PART, 4, LAT + 0.7 * M_LAT, LON + 11 * M_LON) == pytest.approx(1, abs=0.01)
     assert past_waypoint(PART, 4, LAT - 2 * M_LAT, LON + 8 * M_LON) == pytest.approx(-2, abs=0.01)
     assert past_waypoint(PART, 2, LAT, LON + 1 * M_LON) is None
-    assert past_waypoint(PART, 6, LAT, LON + 21 * M_LON) is None
+    assert past_waypoint(PART, 6, LAT, LON + 21 * M_LON) == pytest.approx(1, abs=0.01)
     assert past_waypoint(PART, 3, LAT, LON + 11 * M_LON) is None  # not a waypoint

@@ -368,6 +368,40 @@ def test_a_waypoint_passed_wide_of_is_taken_as_passed(stack: dict[str, Any]) -> 
     assert cruise["extra"]["metres"] < 1.1 * mission["forecast"]["metres"] + 1.0
 
 
+def test_a_stop_passed_wide_of_is_held_where_the_rover_is(stack: dict[str, Any]) -> None:
+    """As PX4's rover did in SITL: coming into a spray stop on a sharp turn, it missed
+    the part's last waypoint and drove straight on, spraying, until the guard put it back
+    3 m later (a 12 m loop, 1.5x the forecast litres). The link takes the stop as reached
+    once the rover is past it: HOLD there, the pump as the stop wants it, the stop's
+    seconds, the next part from where it stands."""
+    api: httpx.Client = stack["api"]
+    field, plan = planned_round(api)
+    seen = len(stack["server"].log.read_text())
+    rover_log = stack["data"] / "missed-stop-rover.log"
+    with sim_rover(
+        *rover_args(stack["data"], "--miss-stop"), speedup=4, port=stack["port"], log=rover_log
+    ):
+        wait_for(lambda: connected(api), 20, "the rover link")
+        mission = api.post(f"/api/plans/{plan['id']}/rounds/1/mission").json()
+        assert mission["stops"], "the test needs a route with a stop"
+        assert api.post(f"/api/missions/{mission['id']}/start").status_code == 200
+        done = wait_for(lambda: ended(api, mission["id"]), 120, "the mission to end")
+    assert done["state"] == "complete", done
+    log = stack["server"].log.read_text()[seen:]
+    assert "rover passed the stop at item" in log
+    assert "off its route" not in log
+    cruise = next(
+        c
+        for c in api.get(f"/api/fields/{field['id']}/cruises").json()["items"]
+        if c["extra"]["mission_id"] == mission["id"]
+    )
+    forecast = mission["forecast"]
+    assert cruise["extra"]["metres"] < 1.1 * forecast["metres"] + 1.0  # no loop back
+    pump = plan["params"]["pump_l_per_s"]
+    standing = sum(s["seconds"] for s in mission["stops"] if not s["refill"]) * pump
+    assert cruise["litres"] >= 0.9 * standing  # the stops' water came out (4x clock on the move)
+
+
 def test_a_rover_running_into_keep_out_ground_is_held_at_once(tmp_path: Path) -> None:
     """With the off-route limit out of the way, the field's own ground stops a runaway:
     the rover is held once it is FIELDANT_ROVER_KEEP_OUT_M into water, obstacles or off

@@ -65,6 +65,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         default=0.0,
         help="m/s the armed rover creeps on at after a mission ends, instead of standing",
     )
+    parser.add_argument(
+        "--miss-stop",
+        action="store_true",
+        help="pass the first stop (a last waypoint) without taking it, on along its leg",
+    )
     parser.add_argument("--no-sensor", action="store_true", help="carry no drought sensor")
     parser.add_argument("--truth-map", help="field map whose drought truth the sensor reads")
     parser.add_argument(
@@ -92,6 +97,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             args.hold_creep,
             args.miss_after,
             args.hold_coast,
+            args.miss_stop,
         ),
         truth=truth,
         sensor=not args.no_sensor,

@@ -58,6 +58,7 @@ class Faults:
     hold_creep: float = 0.0
     miss_after: int = 0
     hold_coast: float = 0.0
+    miss_stop: bool = False
 
 
 class SimRover:
@@ -88,6 +89,7 @@ class SimRover:
             miss_after=self.faults.miss_after,
             hold_coast=self.faults.hold_coast,
             hold_creep=self.faults.hold_creep,
+            miss_stop=self.faults.miss_stop,
         )
         self.armed = False
         self.battery = 100.0

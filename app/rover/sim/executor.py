@@ -24,6 +24,10 @@ Pure Python over `planner.vehicle` (no MAVLink here), so it is testable on its o
   the next one without taking it and follows the extension of its leg, as PX4's rover
   (PX4 main of August 2025) does once it is past a waypoint it never came close enough
   to; setting the current item (MISSION_SET_CURRENT) ends it.
+* ``miss_stop`` (a fault, once): the rover passes the first stop (a mission's last
+  waypoint, with a leg into it) without taking it and follows the leg's extension, as
+  PX4's SIH rover did in SITL coming into a spray stop on a 45-degree turn 0.95 m before
+  it. HOLD ends it.
 * ``hold_coast`` (a fault, m/s): a mission ends with the rover rolling on at that speed,
   throttle 0, slowing by 0.2 m/s each second, from a hold point where it ended; past
   NAV_ACC_RAD from it, it drives back in a loop, as PX4's SIH rover did (SITL: 0.5 m
@@ -76,6 +80,8 @@ class Executor:
     miss_after: int = 0
     missing: bool = False
     _missed: bool = False
+    miss_stop: bool = False
+    _missed_stop: bool = False
     _carried: float = 0.0
 
     @property
@@ -83,7 +89,7 @@ class Executor:
         return bool(self.items) and not any(int(i["command"]) in INFEASIBLE for i in self.items)
 
     def load(self, items: list[dict[str, Any]]) -> None:
-        self.running_away = False
+        self.running_away = self.missing = False
         self.items, self.current, self.finished = items, 0, False
         self._leg_start = self._target = None
         self.delay_left = 0.0
@@ -106,7 +112,7 @@ class Executor:
         return True
 
     def hold(self) -> None:
-        self.running_away = False
+        self.running_away = self.missing = False
         self._carried = 0.0  # loitering, the controller sends the hold point's radius
         self.running = False
         self.hold_point = (self.state.north, self.state.east)
@@ -194,6 +200,10 @@ class Executor:
         if dist <= radius and self.miss_after and self.reached == self.miss_after:
             if not self._missed and nxt is not None:
                 self.missing = self._missed = True
+                return events
+        if dist <= radius and nxt is None and self.miss_stop and not self._missed_stop:
+            if any(int(it["command"]) in POSITION for it in self.items[: self.current]):
+                self.missing = self._missed_stop = True  # a stop with a leg into it
                 return events
         if dist <= radius:
             self._carried = radius
