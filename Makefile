@@ -37,8 +37,11 @@ postgres:
 	@command -v initdb >/dev/null || ls /usr/lib/postgresql/*/bin/initdb >/dev/null 2>&1 || \
 	    { apt-get update -qq && apt-get install -y -qq postgresql; }
 
+# Two workers, each module in one of them (its module-scoped servers and rovers with it),
+# the longest modules first (tests/conftest.py orders them): most of the suite waits on
+# real time (servers, rovers, PX4), so this halves it.
 test: lint typecheck browser postgres
-	$(BIN)/python -m pytest
+	$(BIN)/python -m pytest -n 2 --dist loadfile --no-loadscope-reorder
 	FIELDANT_TEST_DATABASE=postgres $(BIN)/python -m pytest tests/api -q
 
 bench: $(STAMP)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import faulthandler
 import sys
+from collections import Counter
 
 import pytest
 
@@ -19,4 +20,15 @@ def pytest_unconfigure(config: pytest.Config) -> None:
     thread or child process never ended. Past the grace, faulthandler prints each
     thread's traceback and exits with status 1, whatever the tests said.
     """
+    if hasattr(config, "workerinput"):
+        return  # an xdist worker idles until the controller ends it: the controller's
     faulthandler.dump_traceback_later(EXIT_GRACE_S, exit=True, file=sys.__stderr__)
+
+
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    """Modules with the most slow tests first, each module's tests kept together and in
+    order: the workers (`make test` runs two, a module in one, in this order) take the
+    long ones on while the quick ones fill the gaps, rather than one worker finishing a
+    long module alone at the end."""
+    slow = Counter(item.path for item in items if item.get_closest_marker("slow"))
+    items.sort(key=lambda item: -slow[item.path])

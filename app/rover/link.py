@@ -67,6 +67,8 @@ VEHICLE_PARAMS = {
 }
 # Metres beyond a waypoint, along the leg into it, at which the link takes it as passed.
 PASSED_M = 0.3
+# Metres from a stop within which a rover beyond it is taken to have reached it.
+STOP_PASSED_M = 1.5
 # Metres a rover in a stop may coast from PX4's hold point before the point is moved to it.
 RECENTRE_M = 0.25
 # Streams PX4 sends on its API link that FieldAnt does not read: (message id, Hz).
@@ -378,8 +380,9 @@ class RoverLink:
         rec.moved_on = (self._uploads, seq)
         active = self.active
         if all(it.command != NAV_WAYPOINT for it in self._on_vehicle[seq + 1 :]):
-            if active is None:
-                return
+            stop = self._on_vehicle[seq]
+            if active is None or distance_m((lat, lon), stop.latlon) > STOP_PASSED_M:
+                return  # far off to the side: the guard brings it back
             log.info(
                 "rover passed the stop at item %d of part %d outside PX4's acceptance "
                 "radius: held where it is",

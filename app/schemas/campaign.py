@@ -9,17 +9,29 @@ from typing import Annotated
 from pydantic import Field, model_validator
 
 from app.limits import LIMITS
-from app.schemas.common import Number, Read, Strict
-from app.schemas.plan import PlanCreate
+from app.schemas.common import Cell, Number, Read, Strict
+from app.schemas.plan import PlanOptions
+
+
+class CampaignPlan(PlanOptions):
+    """The plan of each cruise; without ``start`` and ``target`` the campaign chooses."""
+
+    start: Cell | None = None
+    target: Cell | None = None
 
 
 class CampaignCreate(Strict):
-    """``cruises`` cruises from ``plan.start`` to ``plan.target`` and back, alternately:
-    each is one round planned from the field's history when the one before it is
-    recorded (so ``plan.rounds`` is 1 and ``plan.continuation`` "none")."""
+    """``cruises`` cruises, each one round planned from the field's history when the one
+    before it is recorded (so ``plan.rounds`` is 1 and ``plan.continuation`` "none").
+
+    With ``plan.start`` and ``plan.target`` the cruises go from start to target and back,
+    alternately. Without either, each starts where the rover stands and ends inside the
+    field's largest crop region that no cruise has irrigated and no sensor read, or, once
+    there is none, inside the largest region of its driest quarter of crop
+    (`planner.targets.choose_target`)."""
 
     cruises: Annotated[int, Number, Field(ge=1, le=LIMITS.rounds)] = 2
-    plan: PlanCreate
+    plan: CampaignPlan
 
     @model_validator(mode="after")
     def _one_round(self) -> CampaignCreate:
@@ -28,7 +40,17 @@ class CampaignCreate(Strict):
                 "a campaign plans one round a cruise and alternates its ends itself: "
                 "leave plan.rounds and plan.continuation out"
             )
+        if (self.plan.start is None) != (self.plan.target is None):
+            raise ValueError(
+                "give plan.start and plan.target (the cruises alternate between them) or "
+                "neither (each cruise starts where the rover is and ends in the field's "
+                "largest unexplored or driest crop)"
+            )
         return self
+
+    @property
+    def chosen_ends(self) -> bool:
+        return self.plan.start is None
 
 
 class CampaignState(StrEnum):

@@ -54,9 +54,9 @@ class EstimateSettings(Strict):
     ] = 0.5
 
 
-class PlanCreate(Strict):
-    start: Cell
-    target: Cell
+class PlanOptions(Strict):
+    """How to plan, whatever the route's ends (`PlanCreate` adds them)."""
+
     rounds: Annotated[int, Number, Field(ge=1, le=LIMITS.rounds)] = 1
     algorithm: Literal["bayes", "classic"] = "bayes"
     seed: Annotated[
@@ -75,6 +75,11 @@ class PlanCreate(Strict):
         "'return', each then drives back to its start, pump off; 'alternate', start to "
         "target, then target to start, ...",
     )
+
+
+class PlanCreate(PlanOptions):
+    start: Cell
+    target: Cell
 
 
 class PlanStatus(StrEnum):

@@ -13,6 +13,7 @@ import asyncio
 import logging
 from typing import Any
 
+import numpy as np
 from anyio.to_thread import run_sync as in_thread
 from sqlalchemy import select
 from sqlalchemy.orm import Session, sessionmaker
@@ -30,9 +31,10 @@ from app.models.mission import ENDED
 from app.rover.link import RoverLink
 from app.schemas.campaign import CampaignCreate
 from app.schemas.plan import PlanCreate
-from app.services import driving, plans
+from app.services import driving, fields, history, plans
 from app.work import CpuPool
-from planner import PlannerError
+from planner import Cell, PlannerError, PlanParams
+from planner.targets import choose_target
 
 log = logging.getLogger("fieldant.campaigns")
 Factory = sessionmaker[Session]
@@ -43,7 +45,12 @@ def create(
     *, session: Session, field: Field, data: CampaignCreate, settings: Settings, link: Any
 ) -> Campaign:
     """Check what can be checked before the first cruise (cells, reachability, a rover)."""
-    plans.check(field=field, data=data.plan, settings=settings)
+    if data.chosen_ends:
+        plans.check_work(field=field, data=data.plan, settings=settings)
+    else:
+        plans.check(
+            field=field, data=PlanCreate.model_validate(data.plan.model_dump()), settings=settings
+        )
     driving.require_link(link)
     campaign = Campaign(
         field_id=field.id,
@@ -181,9 +188,11 @@ class CampaignRunner:
 
     async def _cruise(self, c: Campaign, k: int) -> None:
         request = dict(c.request)
-        if k % 2:  # every other cruise comes back
-            request["start"], request["target"] = request["target"], request["start"]
         await self._update(c.id, step="planning")
+        if request.get("start") is None:
+            request["start"], request["target"] = await in_thread(self._chosen_ends, c.field_id)
+        elif k % 2:  # every other cruise comes back
+            request["start"], request["target"] = request["target"], request["start"]
 
         def queue() -> tuple[int, int]:
             with session_scope(self.factory) as s:
@@ -220,6 +229,27 @@ class CampaignRunner:
                 f"mission {mission.id} ended {ended.state}: {ended.reason or 'no reason given'}"
             )
         await self._update(c.id, done=k + 1, step=None)
+
+    def _chosen_ends(self, field_id: int) -> tuple[Cell, Cell]:
+        """Start where the rover stands; target inside the crop the field needs most."""
+        rover = self.link.snapshot() if self.link is not None else {}
+        if rover.get("lat") is None or rover.get("lon") is None:
+            raise RoverUnavailable("the rover reports no position: the cruise cannot start there")
+        with self.factory() as s:
+            field = fields.get(session=s, field_id=field_id)
+            grid, georef = fields.grid_of(field), fields.georef_of(field)
+            row, col = georef.latlon_to_grid(np.array([rover["lat"]]), np.array([rover["lon"]]))
+            start = (int(np.floor(row[0])), int(np.floor(col[0])))
+            inside = 0 <= start[0] < grid.shape[0] and 0 <= start[1] < grid.shape[1]
+            if not inside or not grid.traversable[start]:
+                raise Conflict(
+                    f"the rover stands on cell {start}, not on the field's drivable ground: "
+                    "drive it onto the field first"
+                )
+            state = history.field_state(session=s, field=field, grid=grid, params=PlanParams())
+            target, why = choose_target(grid, state, start)
+        log.info("campaign cruise from the rover's cell %s to %s (%s crop)", start, target, why)
+        return start, target
 
     async def _until(self, probe: Any) -> Any:
         while True:

@@ -17,7 +17,14 @@ from app.limits import random_seed
 from app.models import Field, Job, Plan
 from app.models.job import FINAL
 from app.schemas.job import JobRead
-from app.schemas.plan import PlanCreate, PlanRead, PlanSettings, PlanStatus, RoundResult
+from app.schemas.plan import (
+    PlanCreate,
+    PlanOptions,
+    PlanRead,
+    PlanSettings,
+    PlanStatus,
+    RoundResult,
+)
 from app.services import jobs
 from app.services.fields import grid_of
 from app.services.paging import Window, page
@@ -52,6 +59,13 @@ def check(*, field: Field, data: PlanCreate, settings: Settings) -> tuple[Cell, 
     if start == target:
         raise InvalidInput(f"start and target are the same cell {start}")
     require_reachable(grid, start, target)
+    check_work(field=field, data=data, settings=settings)
+    return start, target
+
+
+def check_work(*, field: Field, data: PlanOptions, settings: Settings) -> None:
+    """The plan's size against the server's limit (a 422 now, not a job stopped later)."""
+    grid = grid_of(field)
     work = int(grid.traversable.sum()) * data.colony.ants * data.colony.iterations * data.rounds
     if work > settings.max_plan_work:
         raise InvalidInput(
@@ -60,7 +74,6 @@ def check(*, field: Field, data: PlanCreate, settings: Settings) -> tuple[Cell, 
             f"{settings.max_plan_work / 5e7 / 60:.0f} minutes): use fewer ants, iterations "
             "or rounds"
         )
-    return start, target
 
 
 def create(

@@ -14,6 +14,8 @@ def test_bad_campaigns_are_refused_before_anything_runs(client: TestClient) -> N
     assert r.status_code == 422 and "one round a cruise" in r.json()["detail"]
     r = client.post(url, json={"cruises": 2, "plan": {**PLAN, "target": [2, 6]}})
     assert r.status_code == 422 and "(2, 6)" in r.json()["detail"]
+    r = client.post(url, json={"cruises": 2, "plan": {"target": [6, 11]}})
+    assert r.status_code == 422 and "give plan.start and plan.target" in r.json()["detail"]
     r = client.post(url, json={"cruises": 0, "plan": PLAN})
     assert r.status_code == 422 and r.json()["errors"][0]["loc"] == ["body", "cruises"]
     # A good request with no rover configured: nothing to drive.

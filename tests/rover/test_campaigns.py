@@ -12,6 +12,8 @@ from typing import Any
 import httpx
 import pytest
 
+from planner import FieldState, parse_text
+from planner.targets import choose_target
 from tests.data import FARM
 from tests.rovers import ENV, LAT0, LON0, START, TARGET, connected, rover_args, sim_rover
 from tests.server import Server, free_port, free_udp_port
@@ -97,6 +99,35 @@ def test_a_campaign_drives_its_cruises_there_and_back_and_streams_its_steps(
     assert plans[1]["results"][0]["estimated_share"] < 1.0
     cruises = api.get(f"/api/fields/{field['id']}/cruises").json()["items"]
     assert [(c["mode"], c["status"]) for c in cruises] == [("driven", "complete")] * 2
+
+
+def test_a_campaign_without_ends_sets_off_from_the_rover_into_unexplored_crop(
+    served: tuple[Server, int], tmp_path: Path, request: pytest.FixtureRequest
+) -> None:
+    server, port = served
+    api = server.client()
+    request.addfinalizer(api.close)
+    body = {"cruises": 2, "plan": {"seed": 1, "colony": {"ants": 20, "iterations": 10}}}
+    with sim_rover(*rover_args(tmp_path), speedup=8, port=port):
+        wait_for(lambda: connected(api), 20, "the rover link")
+        field = a_field(api)
+        posted = api.post(f"/api/fields/{field['id']}/campaigns", json=body)
+        assert posted.status_code == 202, posted.text
+        end = wait_for(lambda: ended(api, posted.json()["id"]), 240, "the campaign")
+    assert end["state"] == "complete", end
+    first, second = (api.get(f"/api/plans/{p}").json() for p in end["plan_ids"])
+    grid = parse_text("\n".join(FARM))
+    # The rover stands on the start cell: the first cruise goes from there to the middle
+    # of the largest crop region, all of it unexplored yet.
+    assert first["start"] == list(START)
+    assert tuple(first["target"]) == choose_target(grid, FieldState.empty(grid.shape), START)[0]
+    # The second sets off where the first ended, for crop the first did not reach.
+    gap = max(abs(a - b) for a, b in zip(second["start"], first["target"], strict=True))
+    assert gap <= 1
+    assert second["target"] != first["target"] and grid.crop[tuple(second["target"])]
+    cruises = api.get(f"/api/fields/{field['id']}/cruises").json()["items"]
+    explored = {tuple(c) for cruise in cruises[:1] for c in cruise["irrigated"]}
+    assert tuple(second["target"]) not in explored
 
 
 def test_a_failing_step_stops_the_campaign_and_says_which(

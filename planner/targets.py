@@ -1,0 +1,83 @@
+"""Where the next cruise should go: a target inside the ground the field needs most.
+
+A campaign that is not told where to drive ends each cruise inside the largest region of
+crop that no cruise has irrigated and no sensor has read; once every crop cell has been
+watered or read, inside the largest region of the driest crop by the best estimate
+(`planner.estimate`). The paper's maximum-risk rule then steers the ants through the
+unexplored ground on the way there.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy import ndimage
+from scipy.sparse.csgraph import connected_components
+
+from planner.cruise import FieldState
+from planner.errors import NoPathError
+from planner.grid import Cell, FieldGrid
+from planner.optimal import grid_graph
+
+__all__ = ["choose_target"]
+
+_EIGHT = np.ones((3, 3), dtype=bool)
+
+
+def choose_target(
+    field: FieldGrid, state: FieldState, start: Cell, *, dry_share: float = 0.25
+) -> tuple[Cell, str]:
+    """The cell a cruise from ``start`` should end at, and why (``"unexplored"`` or
+    ``"driest"``).
+
+    Parameters
+    ----------
+    field
+        The field.
+    state
+        Its state after the cruises so far (visits and readings).
+    start
+        Where the cruise begins; the target is a crop cell reachable from it, not it.
+    dry_share
+        With no unexplored crop left: the driest share of reachable crop cells (by the
+        estimate's mean) whose largest 8-connected region holds the target.
+
+    Returns
+    -------
+    (cell, reason)
+        The region's cell nearest its centre of mass (inside the region, so also on
+        curved or ring-shaped ground).
+
+    Raises
+    ------
+    NoPathError
+        When no crop cell other than ``start`` can be reached from it.
+    """
+    reachable = _reachable_from(field, start)
+    crop = field.crop & reachable
+    crop[start] = False
+    if not crop.any():
+        raise NoPathError(f"no crop cell can be reached from {start}: nothing to irrigate")
+    unexplored = crop & (state.visits == 0) & ~np.isfinite(state.measured)
+    if unexplored.any():
+        return _centre_of_largest(unexplored), "unexplored"
+    mean = state.estimate(field).mean
+    cut = np.quantile(mean[crop], 1.0 - dry_share)
+    return _centre_of_largest(crop & (mean >= cut)), "driest"
+
+
+def _reachable_from(field: FieldGrid, start: Cell) -> NDArray[np.bool_]:
+    _, labels = connected_components(grid_graph(field), directed=False)
+    labels = labels.reshape(field.shape)
+    reachable: NDArray[np.bool_] = (labels == labels[start]) & field.traversable
+    return reachable
+
+
+def _centre_of_largest(mask: NDArray[np.bool_]) -> Cell:
+    labels, _ = ndimage.label(mask, structure=_EIGHT)
+    sizes = np.bincount(labels.ravel())
+    sizes[0] = 0
+    cells = np.argwhere(labels == int(np.argmax(sizes)))
+    centre = cells.mean(axis=0)
+    row, col = cells[int(np.argmin(((cells - centre) ** 2).sum(axis=1)))]
+    return int(row), int(col)

@@ -1,0 +1,52 @@
+"""A campaign's chosen target: inside the largest unexplored crop, else the driest."""
+
+import pytest
+
+from planner import FieldState, NoPathError, parse_text
+from planner.targets import choose_target
+
+FIELD = parse_text(
+    "\n".join(
+        [
+            "cccc#......",
+            "cccc#..ccc.",
+            "cccc#..ccc.",
+            "....#......",
+            "...........",
+        ]
+    )
+)
+
+
+def test_the_largest_unexplored_crop_region_holds_the_target() -> None:
+    # 12 crop cells west of the wall, 6 east: the west region, at its middle.
+    cell, why = choose_target(FIELD, FieldState.empty(FIELD.shape), (4, 10))
+    assert why == "unexplored"
+    assert cell in {(1, 1), (1, 2)}
+
+
+def test_irrigated_or_read_crop_is_explored() -> None:
+    state = FieldState.empty(FIELD.shape)
+    state.visits[:3, :2] = 1  # half the west region irrigated...
+    state.measured[:3, 2] = 0.3  # ...and a column read: 3 unexplored cells left there
+    cell, why = choose_target(FIELD, state, (4, 10))
+    assert why == "unexplored"
+    assert cell == (1, 8)  # the east region is now the larger
+
+
+def test_with_all_crop_explored_the_driest_region_holds_it() -> None:
+    state = FieldState.empty(FIELD.shape)
+    state.measured[FIELD.crop] = 0.2
+    state.measured[1:3, 7:10] = 0.9  # the east patch is dry
+    cell, why = choose_target(FIELD, state, (4, 0))
+    assert why == "driest"
+    assert cell in {(1, 8), (2, 8)}
+
+
+def test_the_target_is_never_the_start_and_must_be_reachable() -> None:
+    one = parse_text("c..\n...")
+    with pytest.raises(NoPathError, match="no crop cell can be reached"):
+        choose_target(one, FieldState.empty(one.shape), (0, 0))
+    walled = parse_text("c#.\n##.\n...")
+    with pytest.raises(NoPathError):
+        choose_target(walled, FieldState.empty(walled.shape), (2, 2))
