@@ -1,10 +1,15 @@
-"""Where the next cruise should go: a target inside the ground the field needs most.
+"""Where the next cruise should go: a target across the ground the field needs most.
 
-A campaign that is not told where to drive ends each cruise inside the largest region of
-crop that no cruise has irrigated and no sensor has read; once every crop cell has been
-watered or read, inside the largest region of the driest crop by the best estimate
-(`planner.estimate`). The paper's maximum-risk rule then steers the ants through the
-unexplored ground on the way there.
+A campaign that is not told where to drive ends each cruise in the largest region of
+crop that no cruise has irrigated and no sensor has read, at the region's cell farthest
+from the start by driving distance, so the cruise crosses the region rather than
+stopping at its edge; once every crop cell has been watered or read, the same in the
+largest region of the driest crop by the best estimate (`planner.estimate`). The paper's
+maximum-risk rule then steers the ants through the unexplored ground on the way.
+
+The region's middle was tried first: after one cruise to the middle of an unexplored
+block, the rest of the block is a ring around that cruise's route whose middle is next
+to where the rover stands (a 2.4 m second cruise on the dashboard test's field).
 """
 
 from __future__ import annotations
@@ -17,7 +22,7 @@ from scipy.sparse.csgraph import connected_components
 from planner.cruise import FieldState
 from planner.errors import NoPathError
 from planner.grid import Cell, FieldGrid
-from planner.optimal import grid_graph
+from planner.optimal import distance_to, grid_graph
 
 __all__ = ["choose_target"]
 
@@ -45,8 +50,7 @@ def choose_target(
     Returns
     -------
     (cell, reason)
-        The region's cell nearest its centre of mass (inside the region, so also on
-        curved or ring-shaped ground).
+        The region's cell farthest from ``start`` by driving distance.
 
     Raises
     ------
@@ -60,10 +64,14 @@ def choose_target(
         raise NoPathError(f"no crop cell can be reached from {start}: nothing to irrigate")
     unexplored = crop & (state.visits == 0) & ~np.isfinite(state.measured)
     if unexplored.any():
-        return _centre_of_largest(unexplored), "unexplored"
-    mean = state.estimate(field).mean
-    cut = np.quantile(mean[crop], 1.0 - dry_share)
-    return _centre_of_largest(crop & (mean >= cut)), "driest"
+        region, why = _largest(unexplored), "unexplored"
+    else:
+        mean = state.estimate(field).mean
+        cut = np.quantile(mean[crop], 1.0 - dry_share)
+        region, why = _largest(crop & (mean >= cut)), "driest"
+    far = np.where(region, distance_to(field, start), -1.0)
+    row, col = np.unravel_index(int(np.argmax(far)), field.shape)
+    return (int(row), int(col)), why
 
 
 def _reachable_from(field: FieldGrid, start: Cell) -> NDArray[np.bool_]:
@@ -73,11 +81,10 @@ def _reachable_from(field: FieldGrid, start: Cell) -> NDArray[np.bool_]:
     return reachable
 
 
-def _centre_of_largest(mask: NDArray[np.bool_]) -> Cell:
+def _largest(mask: NDArray[np.bool_]) -> NDArray[np.bool_]:
+    """The largest 8-connected region of ``mask`` (the first of equals)."""
     labels, _ = ndimage.label(mask, structure=_EIGHT)
     sizes = np.bincount(labels.ravel())
     sizes[0] = 0
-    cells = np.argwhere(labels == int(np.argmax(sizes)))
-    centre = cells.mean(axis=0)
-    row, col = cells[int(np.argmin(((cells - centre) ** 2).sum(axis=1)))]
-    return int(row), int(col)
+    region: NDArray[np.bool_] = labels == int(np.argmax(sizes))
+    return region

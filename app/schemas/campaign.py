@@ -25,9 +25,9 @@ class CampaignCreate(Strict):
     before it is recorded (so ``plan.rounds`` is 1 and ``plan.continuation`` "none").
 
     With ``plan.start`` and ``plan.target`` the cruises go from start to target and back,
-    alternately. Without either, each starts where the rover stands and ends inside the
+    alternately. Without either, each starts where the rover stands and ends across the
     field's largest crop region that no cruise has irrigated and no sensor read, or, once
-    there is none, inside the largest region of its driest quarter of crop
+    there is none, across the largest region of its driest quarter of crop
     (`planner.targets.choose_target`)."""
 
     cruises: Annotated[int, Number, Field(ge=1, le=LIMITS.rounds)] = 2

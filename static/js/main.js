@@ -2,6 +2,7 @@
 // share the store (store.js) and speak to each other only through its page events.
 import { say } from "./api.js";
 import { MapView } from "./map.js";
+import * as campaigns from "./panels/campaigns.js";
 import * as cruises from "./panels/cruises.js";
 import * as fields from "./panels/fields.js";
 import * as planning from "./panels/planning.js";
@@ -23,7 +24,7 @@ $("zoom-in").addEventListener("click", () => map.zoom(1.25));
 $("zoom-out").addEventListener("click", () => map.zoom(0.8));
 $("zoom-fit").addEventListener("click", () => map.fit());
 
-for (const panel of [fields, readings, planning, results, cruises, rover]) panel.init(map);
+for (const panel of [fields, readings, planning, results, cruises, rover, campaigns]) panel.init(map);
 
 fields.loadFields().catch((err) => say($("map-error"), err));
 rover.watchRover().catch((err) => say($("rover-error"), err));

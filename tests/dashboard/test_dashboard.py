@@ -250,3 +250,41 @@ def test_readings_layers_and_hover(page: Any, stack: dict[str, Any], tmp_path: P
     hover = page.text_content("#hover")
     assert hover.startswith("cell (5, 9): crop, drought 0.70") and "probe-1" in hover
     shot(page, "readings")
+
+
+def test_a_campaign_from_the_rover_panel(page: Any, stack: dict[str, Any], tmp_path: Path) -> None:
+    """Two cruises the server chooses the ends of, started from the rover panel: the
+    panel follows them to the end, and the cruise history shows both."""
+    page.goto("/")
+    upload_field(page, tmp_path, "Campaign plot")
+    page.wait_for_function(
+        "document.getElementById('rover-state').textContent.includes('connected (')"
+    )
+    page.click("#plan-form summary")
+    page.fill("#plan-form input[name=ants]", "20")
+    page.fill("#plan-form input[name=iterations]", "10")
+    page.click("#campaign-panel summary")
+    page.fill("#campaign-form input[name=cruises]", "2")
+    page.select_option("#campaign-form select[name=ends]", "chosen")
+    page.click("#campaign-form button[type=submit]")
+    page.wait_for_function(
+        "document.getElementById('campaign-state').textContent.includes('driving')",
+        timeout=60_000,
+    )
+    assert not page.is_disabled("#cancel-campaign")
+    page.wait_for_function(
+        "document.getElementById('campaign-state').textContent.includes("
+        "'complete: 2 of 2 cruises recorded')",
+        timeout=180_000,
+    )
+    assert page.is_disabled("#cancel-campaign")
+    assert page.text_content("#campaign-error") == ""
+    page.wait_for_function(
+        "document.getElementById('cruise-list').textContent.split('driven complete').length === 3"
+    )
+    field_id = page.evaluate("document.querySelector('#field-list [aria-current=true]').dataset.id")
+    plans = httpx.get(f"{stack['url']}/api/fields/{field_id}/plans").json()["items"]
+    assert len(plans) == 2 and plans[1]["start"] != plans[0]["start"]
+    # The results show the campaign's latest plan: the route the rover drove last.
+    assert page.input_value("#plan-select") == str(plans[1]["id"])
+    shot(page, "campaign")

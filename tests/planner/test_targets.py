@@ -1,4 +1,4 @@
-"""A campaign's chosen target: inside the largest unexplored crop, else the driest."""
+"""A campaign's chosen target: across the largest unexplored crop, else the driest."""
 
 import pytest
 
@@ -19,10 +19,11 @@ FIELD = parse_text(
 
 
 def test_the_largest_unexplored_crop_region_holds_the_target() -> None:
-    # 12 crop cells west of the wall, 6 east: the west region, at its middle.
+    # 12 crop cells west of the wall, 6 east: the west region, at its far corner (the
+    # wall is passed on row 4).
     cell, why = choose_target(FIELD, FieldState.empty(FIELD.shape), (4, 10))
     assert why == "unexplored"
-    assert cell in {(1, 1), (1, 2)}
+    assert cell == (0, 0)
 
 
 def test_irrigated_or_read_crop_is_explored() -> None:
@@ -31,7 +32,7 @@ def test_irrigated_or_read_crop_is_explored() -> None:
     state.measured[:3, 2] = 0.3  # ...and a column read: 3 unexplored cells left there
     cell, why = choose_target(FIELD, state, (4, 10))
     assert why == "unexplored"
-    assert cell == (1, 8)  # the east region is now the larger
+    assert cell == (1, 7)  # the east region is now the larger: its far corner
 
 
 def test_with_all_crop_explored_the_driest_region_holds_it() -> None:
@@ -40,7 +41,7 @@ def test_with_all_crop_explored_the_driest_region_holds_it() -> None:
     state.measured[1:3, 7:10] = 0.9  # the east patch is dry
     cell, why = choose_target(FIELD, state, (4, 0))
     assert why == "driest"
-    assert cell in {(1, 8), (2, 8)}
+    assert cell == (1, 9)
 
 
 def test_the_target_is_never_the_start_and_must_be_reachable() -> None:

@@ -18,22 +18,27 @@ function cellOf(text, what) {
   return [Number(m[1]), Number(m[2])];
 }
 
+/** The plan request the form `f` (its elements) says; without start and target unless `ends`. */
+export function planRequest(f, { ends = true } = {}) {
+  const body = ends ? { start: cellOf(f.start.value, "Start"), target: cellOf(f.target.value, "Target") } : {};
+  Object.assign(body, {
+    rounds: Number(f.rounds.value), algorithm: f.algorithm.value,
+    colony: { ants: Number(f.ants.value), iterations: Number(f.iterations.value), alpha: Number(f.alpha.value),
+              beta: Number(f.beta.value), rho: Number(f.rho.value), q0: Number(f.q0.value),
+              patience: Number(f.patience.value) },
+    continuation: f.continuation.value,
+    estimate: { dose_quantile: Number(f.dose_quantile.value) },
+  });
+  if (f.seed.value) body.seed = Number(f.seed.value);
+  return body;
+}
+
 async function submit(e) {
   e.preventDefault();
   say($("plan-error"));
-  const f = e.target.elements;
   try {
     if (!state.field) throw new Error("Select or upload a field first.");
-    const body = {
-      start: cellOf(f.start.value, "Start"), target: cellOf(f.target.value, "Target"),
-      rounds: Number(f.rounds.value), algorithm: f.algorithm.value,
-      colony: { ants: Number(f.ants.value), iterations: Number(f.iterations.value), alpha: Number(f.alpha.value),
-                beta: Number(f.beta.value), rho: Number(f.rho.value), q0: Number(f.q0.value),
-                patience: Number(f.patience.value) },
-      continuation: f.continuation.value,
-      estimate: { dose_quantile: Number(f.dose_quantile.value) },
-    };
-    if (f.seed.value) body.seed = Number(f.seed.value);
+    const body = planRequest(e.target.elements);
     const plan = await api(`/fields/${state.field.id}/plans`, { method: "POST", json: body });
     watchJob(plan);
   } catch (err) {
