@@ -7,7 +7,10 @@ stopping at its edge; once every crop cell has been watered or read, the same in
 largest region of the driest crop by the best estimate (`planner.estimate`). The paper's
 maximum-risk rule then steers the ants through the unexplored ground on the way.
 
-The region's middle was tried first: after one cruise to the middle of an unexplored
+A target in a corner strands the rover: facing into it, with no room to turn, the next
+cruise cannot leave (the dashboard test's campaign, cruise 2: "no room to turn within
+the field"), so the target must have room to turn round. The region's middle was tried
+first: after one cruise to the middle of an unexplored
 block, the rest of the block is a ring around that cruise's route whose middle is next
 to where the rover stands (a 2.4 m second cruise on the dashboard test's field).
 """
@@ -19,6 +22,7 @@ from numpy.typing import NDArray
 from scipy import ndimage
 from scipy.sparse.csgraph import connected_components
 
+from planner.clearance import SUPERSAMPLE, clearance_at
 from planner.cruise import FieldState
 from planner.errors import NoPathError
 from planner.grid import Cell, FieldGrid
@@ -30,7 +34,12 @@ _EIGHT = np.ones((3, 3), dtype=bool)
 
 
 def choose_target(
-    field: FieldGrid, state: FieldState, start: Cell, *, dry_share: float = 0.25
+    field: FieldGrid,
+    state: FieldState,
+    start: Cell,
+    *,
+    dry_share: float = 0.25,
+    turn_radius: float = 1.5,
 ) -> tuple[Cell, str]:
     """The cell a cruise from ``start`` should end at, and why (``"unexplored"`` or
     ``"driest"``).
@@ -46,11 +55,19 @@ def choose_target(
     dry_share
         With no unexplored crop left: the driest share of reachable crop cells (by the
         estimate's mean) whose largest 8-connected region holds the target.
+    turn_radius
+        The rover's turning circle (`planner.route.RouteParams.turn_radius`): the target
+        must have ``2 * turn_radius`` metres of drivable ground all round, so that a
+        rover arriving there facing any way can turn round for the next cruise; where
+        no cell of the region has that much, the cells with the most (to the clearance's
+        sampling).
+        0 for no such rule.
 
     Returns
     -------
     (cell, reason)
-        The region's cell farthest from ``start`` by driving distance.
+        The region's cell farthest from ``start`` by driving distance, of those with
+        room to turn round.
 
     Raises
     ------
@@ -69,8 +86,13 @@ def choose_target(
         mean = state.estimate(field).mean
         cut = np.quantile(mean[crop], 1.0 - dry_share)
         region, why = _largest(crop & (mean >= cut)), "driest"
-    far = np.where(region, distance_to(field, start), -1.0)
-    row, col = np.unravel_index(int(np.argmax(far)), field.shape)
+    cells = np.argwhere(region)
+    room = clearance_at(field, cells[:, 0].astype(np.float64), cells[:, 1].astype(np.float64))
+    # The clearance is sampled SUPERSAMPLE times a cell: equal room must not hang on it.
+    slack = 1.5 * field.cell_size / SUPERSAMPLE
+    cells = cells[room >= min(2 * turn_radius, float(room.max())) - slack]
+    far = distance_to(field, start)[cells[:, 0], cells[:, 1]]
+    row, col = cells[int(np.argmax(far))]
     return (int(row), int(col)), why
 
 

@@ -1,7 +1,7 @@
 // The operator's dashboard: one map and the panels around it (static/js/panels), which
 // share the store (store.js) and speak to each other only through its page events.
 import { say } from "./api.js";
-import { MapView } from "./map.js";
+import { LEGEND, MapView } from "./map.js";
 import * as campaigns from "./panels/campaigns.js";
 import * as cruises from "./panels/cruises.js";
 import * as fields from "./panels/fields.js";
@@ -19,6 +19,13 @@ for (const name of ["drought", "visits", "sensors", "water"]) {
     map.show[name] = e.target.checked;
     map.draw();
   });
+}
+for (const { name, css } of LEGEND) {
+  const swatch = Object.assign(document.createElement("span"), { className: "swatch" });
+  swatch.style.background = css;
+  const item = document.createElement("li");
+  item.append(swatch, name);
+  $("legend").append(item);
 }
 $("zoom-in").addEventListener("click", () => map.zoom(1.25));
 $("zoom-out").addEventListener("click", () => map.zoom(0.8));

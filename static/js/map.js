@@ -1,8 +1,11 @@
-// The field on a canvas: terrain in the paper's colours, layers, route, rover; zoom and pan.
+// The field on a canvas: terrain, layers, route, rover; zoom and pan.
+//
+// The paper draws roads red; an operator reads red as "no-go", so roads are the colour of
+// a dirt track here (image maps are still read in the paper's colours: planner.grid).
 
 export const TERRAIN = {
   "#": { name: "obstacle", rgb: [128, 128, 128] },
-  "=": { name: "road", rgb: [220, 40, 40] },
+  "=": { name: "road", rgb: [196, 164, 120] },
   c: { name: "crop", rgb: [40, 170, 60] },
   "~": { name: "water", rgb: [40, 90, 220] },
   ".": { name: "ground", rgb: [255, 255, 255] },
@@ -10,6 +13,20 @@ export const TERRAIN = {
   T: { name: "ground", rgb: [255, 255, 255] },
 };
 export const ROUTE_COLOUR = "#d6139b";
+
+/** What the map's colours mean: terrain, then the layers and marks (the legend under it). */
+export const LEGEND = [
+  ...["crop", "ground", "road", "obstacle", "water"].map((name) => {
+    const rgb = Object.values(TERRAIN).find((t) => t.name === name).rgb;
+    return { name, css: `rgb(${rgb.join(",")})` };
+  }),
+  { name: "route", css: ROUTE_COLOUR },
+  { name: "water per cell (deeper: more)", css: "rgb(120,20,200)" },
+  { name: "drought (redder: drier)", css: "rgb(240,40,30)" },
+  { name: "cruise history", css: "rgb(255,200,0)" },
+  { name: "S start, T target", css: "#fff" },
+  { name: "rover", css: "#111" },
+];
 const ROUTE_COLOURS = [ROUTE_COLOUR, "#ff8c00", "#6a0dad", "#008b8b", "#8b4513"];
 
 /** Paint a text grid into an ImageData of one pixel a cell. */
@@ -169,7 +186,8 @@ export class MapView {
     const paint = {
       drought: (d) => [Math.round(200 * d + 40), Math.round(90 * (1 - d) + 40), 30, Math.round(255 * (0.25 + 0.45 * d))],
       visits: (n) => [255, 200, 0, Math.round(255 * Math.min(0.25 + 0.2 * n, 0.8))],
-      water: (w) => [10, 40, Math.round(120 + 135 * (w / max)), Math.round(255 * (0.25 + 0.6 * (w / max)))],
+      // Not the pond's blue: watered crop must not read as water.
+      water: (w) => [120, 20, Math.round(140 + 60 * (w / max)), Math.round(255 * (0.3 + 0.6 * (w / max)))],
     }[name];
     this.overlays = { ...this.overlays, [name]: this.overlay(values, paint) };
     this.draw();
@@ -216,14 +234,21 @@ export class MapView {
         ctx.beginPath(); ctx.arc(x, y, Math.max(3, v.scale * 0.25), 0, 2 * Math.PI); ctx.fill();
       }
     }
-    for (const [key, colour] of [["start", "#0a0"], ["target", "#c00"]]) {
+    // Start and target: a white disc ringed in black with its letter, seen on any terrain.
+    for (const [key, letter] of [["start", "S"], ["target", "T"]]) {
       const m = this.marks[key];
       if (!m) continue;
       const [x, y] = this.cellCenter(m[0], m[1]);
-      ctx.fillStyle = colour;
-      ctx.strokeStyle = "#fff";
-      ctx.lineWidth = 2;
-      ctx.beginPath(); ctx.arc(x, y, Math.max(5, v.scale * 0.45), 0, 2 * Math.PI); ctx.fill(); ctx.stroke();
+      const radius = Math.max(7, v.scale * 0.45);
+      ctx.fillStyle = "#fff";
+      ctx.strokeStyle = "#111";
+      ctx.lineWidth = Math.max(2, radius * 0.25);
+      ctx.beginPath(); ctx.arc(x, y, radius, 0, 2 * Math.PI); ctx.fill(); ctx.stroke();
+      ctx.fillStyle = "#111";
+      ctx.font = `bold ${Math.round(radius * 1.2)}px sans-serif`;
+      ctx.textAlign = "center";
+      ctx.textBaseline = "middle";
+      ctx.fillText(letter, x, y + radius * 0.05);
     }
     if (L.rover) {
       const [x, y] = this.cellCenter(L.rover.row - 0.5, L.rover.col - 0.5);

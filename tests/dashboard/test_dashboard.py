@@ -144,6 +144,31 @@ def test_map_to_plan_to_rover_to_recorded_cruise(
     shot(page, "cruise-recorded")
 
 
+def test_the_map_reads_at_a_glance(page: Any, stack: dict[str, Any], tmp_path: Path) -> None:
+    """A legend; roads not in "no-go" red; start and target marks that stand out on crop;
+    a click on water or an obstacle refused at once, beside the plan form."""
+    page.goto("/")
+    upload_field(page, tmp_path, "Legend plot")
+    legend = page.text_content("#legend")
+    for word in ("crop", "road", "water", "obstacle", "route", "water per cell", "S start"):
+        assert word in legend
+    road = next((r, c) for r, row in enumerate(FARM) for c, ch in enumerate(row) if ch == "=")
+    red, green, blue = pixel(page, *road)
+    assert not (red > 180 and green < 100 and blue < 100)  # not red
+    crop = pixel(page, *START)
+    click_cell(page, 0, 0)  # the river
+    assert "is water: the rover cannot drive there" in page.text_content("#plan-error")
+    assert page.input_value("#plan-form input[name=start]") == ""
+    click_cell(page, 2, 6)  # the shed
+    assert "is obstacle" in page.text_content("#plan-error")
+    click_cell(page, *START)
+    assert page.input_value("#plan-form input[name=start]") == "0,2"
+    assert page.text_content("#plan-error") == ""
+    marked = pixel(page, *START)
+    assert marked != crop and max(abs(a - b) for a, b in zip(marked, crop, strict=True)) > 100
+    shot(page, "legend")
+
+
 @pytest.mark.allow_status(401, 422)
 def test_bad_input_shows_the_api_message(page: Any, stack: dict[str, Any], tmp_path: Path) -> None:
     page.goto("/")
@@ -273,9 +298,12 @@ def test_a_campaign_from_the_rover_panel(page: Any, stack: dict[str, Any], tmp_p
     )
     assert not page.is_disabled("#cancel-campaign")
     page.wait_for_function(
-        "document.getElementById('campaign-state').textContent.includes("
-        "'complete: 2 of 2 cruises recorded')",
+        "/Campaign #\\d+ (complete|failed|cancelled|interrupted)/"
+        ".test(document.getElementById('campaign-state').textContent)",
         timeout=180_000,
+    )
+    assert "complete: 2 of 2 cruises recorded" in page.text_content("#campaign-state"), (
+        page.text_content("#campaign-state") + page.text_content("#campaign-error")
     )
     assert page.is_disabled("#cancel-campaign")
     assert page.text_content("#campaign-error") == ""

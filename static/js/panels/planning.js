@@ -1,11 +1,18 @@
 // Planning: start and target from the map or typed, the plan form, the job's progress.
 import { api, say } from "../api.js";
+import { TERRAIN } from "../map.js";
 import { $, emit, state } from "../store.js";
 
 let map;
 
 export function pickCell([r, c]) {
   const form = $("plan-form");
+  const terrain = TERRAIN[state.field?.grid[r][c]]?.name;
+  if (terrain === "water" || terrain === "obstacle") {
+    say($("plan-error"), new Error(`Cell (${r}, ${c}) is ${terrain}: the rover cannot drive there. Pick a crop, ground or road cell as the ${state.pickNext}.`));
+    return;
+  }
+  say($("plan-error"));
   form.elements[state.pickNext].value = `${r},${c}`;
   map.marks[state.pickNext] = [r, c];
   state.pickNext = state.pickNext === "start" ? "target" : "start";
