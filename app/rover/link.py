@@ -725,7 +725,10 @@ class RoverLink:
             raise Conflict("the vehicle stored the mission but will not run it: no reason given")
 
     def load(self, mission: ActiveMission) -> None:
-        """The uploaded mission FieldAnt recorded; from the app, after `upload`."""
+        """The uploaded mission FieldAnt recorded; from the app, after `upload`. The state
+        names it at once (the upload's answer must not race the rover's state), the
+        loop takes it up in turn."""
+        self._set(mission_id=mission.id)
         self._loop.call_soon_threadsafe(self._load, mission)
 
     def _load(self, mission: ActiveMission) -> None:
@@ -755,8 +758,10 @@ class RoverLink:
             self._finishing = False
             self._set(part=1, parts=len(self.active.parts))
             try:
-                if not self._get("armed"):
-                    await self.action.arm()
+                # Always: the armed flag may still say armed just after a disarm (a
+                # campaign's next cruise started within a second of the last one's end,
+                # and the rover sat disarmed in MISSION mode for good).
+                await self.action.arm()
                 await self.mission.start_mission()
                 deadline = time.monotonic() + self.confirm_timeout_s
                 while time.monotonic() < deadline:
