@@ -733,7 +733,6 @@ class RoverLink:
 
     def _load(self, mission: ActiveMission) -> None:
         self.active = mission
-        self._set(mission_id=mission.id)
 
     async def start_mission(self, mission_id: int) -> None:
         """Arm, switch to mission mode and confirm the vehicle is really driving it."""

@@ -46,7 +46,7 @@ def create(
 ) -> Campaign:
     """Check what can be checked before the first cruise (cells, reachability, a rover)."""
     if data.chosen_ends:
-        plans.check_work(field=field, data=data.plan, settings=settings)
+        plans.check_work(grid=fields.grid_of(field), data=data.plan, settings=settings)
     else:
         plans.check(
             field=field, data=PlanCreate.model_validate(data.plan.model_dump()), settings=settings

@@ -28,7 +28,7 @@ from app.schemas.plan import (
 from app.services import jobs
 from app.services.fields import grid_of
 from app.services.paging import Window, page
-from planner import Cell, ColonyParams, EstimateParams, IrrigationParams, PlanParams
+from planner import Cell, ColonyParams, EstimateParams, FieldGrid, IrrigationParams, PlanParams
 from planner.optimal import require_reachable
 
 
@@ -59,13 +59,12 @@ def check(*, field: Field, data: PlanCreate, settings: Settings) -> tuple[Cell, 
     if start == target:
         raise InvalidInput(f"start and target are the same cell {start}")
     require_reachable(grid, start, target)
-    check_work(field=field, data=data, settings=settings)
+    check_work(grid=grid, data=data, settings=settings)
     return start, target
 
 
-def check_work(*, field: Field, data: PlanOptions, settings: Settings) -> None:
+def check_work(*, grid: FieldGrid, data: PlanOptions, settings: Settings) -> None:
     """The plan's size against the server's limit (a 422 now, not a job stopped later)."""
-    grid = grid_of(field)
     work = int(grid.traversable.sum()) * data.colony.ants * data.colony.iterations * data.rounds
     if work > settings.max_plan_work:
         raise InvalidInput(
