@@ -14,6 +14,8 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import NoReturn
 
+from pydantic import ValidationError
+
 from app.limits import LIMITS, random_seed
 from planner import Cell, ColonyParams, FieldGrid, PlannerError, PlanParams, drought_truth, plan
 from planner.maps import BENCHMARK_MAPS, FARM_MAPS, bundled_map, bundled_maps, generate
@@ -267,6 +269,13 @@ def _backup(command: str, path: Path) -> int:
     return 0
 
 
+def _settings_problem(exc: ValidationError) -> str:
+    """The first bad setting in the words an operator sets it with (its variable)."""
+    first = exc.errors()[0]
+    name = "FIELDANT_" + "_".join(str(part) for part in first["loc"]).upper()
+    return f"setting {name}: {first['msg']} (got {first.get('input')!r})"
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     args_list = list(sys.argv[1:] if argv is None else argv)
     if args_list[:1] == ["sim-rover"]:
@@ -297,6 +306,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         return run_bench(quick=args.quick, seeds=args.seeds, markdown=args.markdown)
     except (UsageError, PlannerError) as exc:
         print(f"fieldant: error: {exc}", file=sys.stderr)
+        return 2
+    except ValidationError as exc:
+        if exc.title != "Settings":
+            raise
+        print(f"fieldant: error: {_settings_problem(exc)}", file=sys.stderr)
         return 2
     except BrokenPipeError:  # output piped into `head`: not an error of ours
         sys.stderr.close()

@@ -33,11 +33,18 @@ class Settings(BaseSettings):
     rover_speed_m_s: float = Field(default=1.0, ge=0.8, le=5)
     rover_off_route_m: float = Field(default=3.0, gt=0.5, le=100)
     #: how far into water, obstacles or off the field the guard lets the rover go before
-    #: holding it: under the 0.5 m the track must stay within, since holding PX4's rover
-    #: takes a few centimetres more (farm: held at 0.5 m, deepest 0.56 m); not lower, as
-    #: PX4 cuts corners 0.3 m into no-go ground and each hold costs a recovery (orchard:
-    #: at 0.25 m, three holds in one part ended the cruise)
-    rover_keep_out_m: float = Field(default=0.4, gt=0, le=10)
+    #: holding it: under the 0.5 m the track must stay within, since PX4's rover brakes
+    #: on 0.15-0.2 m (farm: held at 0.28 m, deepest 0.44 m); not lower, as PX4 cuts
+    #: corners 0.2 m into no-go ground and each hold costs a recovery (orchard: at 0.13 m,
+    #: three holds in one part ended the cruise). Depths measured before 2026-12-18 read
+    #: 0.125 m deeper (docs/rover.md).
+    rover_keep_out_m: float = Field(default=0.3, gt=0, le=10)
+    #: the least clearance from no-go ground that PX4's own way back onto a leg may have
+    #: after the rover passed a waypoint wide; less, and the link turns it onto the leg
+    rover_rejoin_clearance_m: float = Field(default=0.1, ge=-10, le=100)
+    #: seconds a rover may stand still while its mission should drive it before the
+    #: mission is stopped as interrupted (stops and the link's own holds excepted)
+    rover_stall_timeout_s: float = Field(default=60.0, gt=0, le=3600)
     acceptance_radius_m: float = Field(default=0.5, gt=0, le=50)
     pump_l_per_s: float = Field(default=0.2, gt=0, le=100)
     pump_actuator_index: int = Field(default=0, ge=0, le=5)

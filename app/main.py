@@ -75,6 +75,8 @@ def _rover_link(settings: Settings, factory: sessionmaker[Session]) -> RoverLink
         lost_timeout_s=settings.rover_lost_timeout_s,
         off_route_m=settings.rover_off_route_m,
         keep_out_m=settings.rover_keep_out_m,
+        rejoin_clearance_m=settings.rover_rejoin_clearance_m,
+        stall_timeout_s=settings.rover_stall_timeout_s,
         pump=PumpWiring(
             servo=settings.pump_servo,
             pwm_off=settings.pump_pwm_off,

@@ -50,7 +50,9 @@ def _signed_distance(field: FieldGrid, r0: int, r1: int, c0: int, c1: int) -> ND
     far = REACH_M + pixel
     inside = ndimage.distance_transform_edt(free) * pixel if (~free).any() else far
     outside = ndimage.distance_transform_edt(~free) * pixel if free.any() else far
-    signed = np.where(free, inside, -outside) - pixel / 2
+    # A pixel's distance to the nearest pixel of the other kind is one pixel more than
+    # its centre's distance to the edge between them, on either side of it.
+    signed = np.where(free, inside - pixel / 2, pixel / 2 - outside)
     return np.clip(signed, -REACH_M, REACH_M)
 
 

@@ -1,6 +1,7 @@
 """The ``fieldant`` command line, run as a user runs it."""
 
 import json
+import os
 import re
 import subprocess
 import sys
@@ -67,6 +68,22 @@ def test_bad_input_exits_2_with_one_line(args: list[str], message: str) -> None:
     assert done.stdout == ""
     lines = done.stderr.splitlines()
     assert len(lines) == 1 and message in lines[0], done.stderr
+
+
+def test_a_bad_setting_stops_serve_with_one_line_naming_its_variable(tmp_path: Path) -> None:
+    done = subprocess.run(
+        [sys.executable, "-m", "app.cli", "serve", "--port", "0"],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        cwd=tmp_path,
+        env={**os.environ, "FIELDANT_ROVER_KEEP_OUT_M": "-1", "FIELDANT_DATA_DIR": str(tmp_path)},
+    )
+    assert done.returncode == 2
+    lines = done.stderr.splitlines()
+    assert len(lines) == 1, done.stderr
+    expected = "setting FIELDANT_ROVER_KEEP_OUT_M: Input should be greater than 0 (got '-1')"
+    assert expected in lines[0]
 
 
 def test_unreachable_target_and_broken_map_file(tmp_path: Path) -> None:

@@ -27,6 +27,7 @@ from app.rover.protocol import (
 from planner import FieldGrid, GeoReference
 from planner.clearance import clearance_at
 from planner.dubins import Curve, words
+from planner.vehicle import State, Vehicle, acceptance_radius, step
 
 _M_PER_DEG = 111_320.0
 
@@ -44,9 +45,13 @@ class KeepOut:
 
     def deepest(self, lat: NDArray[np.float64], lon: NDArray[np.float64]) -> float:
         """The deepest of the points ``lat, lon`` inside non-drivable ground (metres)."""
+        return max(-self.least_clearance(lat, lon), 0.0)
+
+    def least_clearance(self, lat: NDArray[np.float64], lon: NDArray[np.float64]) -> float:
+        """The least clearance (metres, negative inside no-go ground) of ``lat, lon``."""
         r, c = self.georef.latlon_to_grid(lat, lon)
         clear = clearance_at(self.field, np.asarray(r) - 0.5, np.asarray(c) - 0.5)
-        return float(max(-clear.min(initial=np.inf), 0.0))
+        return float(clear.min(initial=np.inf))
 
 
 def distance_to_route(lat: float, lon: float, items: list[MissionItemSpec]) -> float:
@@ -99,6 +104,54 @@ def past_waypoint(items: list[MissionItemSpec], seq: int, lat: float, lon: float
         return None
     here = ((lat - wp.x / 1e7) * _M_PER_DEG, (lon - wp.y / 1e7) * east_per_deg)
     return (here[0] * leg[0] + here[1] * leg[1]) / length
+
+
+def clearance_onto_next_leg(
+    items: list[MissionItemSpec],
+    seq: int,
+    lat: float,
+    lon: float,
+    heading_deg: float,
+    keep_out: KeepOut,
+    vehicle: Vehicle | None = None,
+) -> float:
+    """The least clearance (metres; negative: how deep into no-go ground) of the way the
+    rover would drive from ``lat, lon``, facing ``heading_deg``, onto the leg from
+    waypoint ``seq`` to the next waypoint and along it to that waypoint, once it is
+    moved on past ``seq`` (`past_waypoint`). inf when no waypoint follows ``seq``.
+
+    PX4 steers by pure pursuit at the leg from where it is: from a waypoint passed 1 m
+    wide, that cut across a tree's corner in a farm run (the guard held the rover 0.3 m
+    into the tree, and it braked on to 0.44 m). The way is `planner.vehicle`'s model of
+    PX4, at the speed then in force."""
+    nav = [k for k, it in enumerate(items) if it.command == NAV_WAYPOINT]
+    after = [k for k in nav if k > seq]
+    if seq not in nav or not after:
+        return math.inf
+    v = vehicle or Vehicle()
+    speed_item = next(
+        (it for it in reversed(items[: after[0]]) if it.command == DO_CHANGE_SPEED), None
+    )
+    speed = speed_item.param2 if speed_item is not None and speed_item.param2 > 0 else v.speed
+    east_per_deg = _M_PER_DEG * math.cos(math.radians(lat))
+
+    def local(it: MissionItemSpec) -> tuple[float, float]:
+        return ((it.x / 1e7 - lat) * _M_PER_DEG, (it.y / 1e7 - lon) * east_per_deg)
+
+    start, target = local(items[seq]), local(items[after[0]])
+    beyond = local(items[after[1]]) if len(after) > 1 else None
+    radius = acceptance_radius(v, start, target, beyond)
+    state = State(0.0, 0.0, math.radians(heading_deg), speed)
+    dt = 0.05
+    far = math.hypot(*target) + math.hypot(*start)
+    way = [(0.0, 0.0)]
+    for _ in range(int((3 * far / max(speed, 0.1) + 5.0) / dt)):
+        step(v, state, target=target, leg_start=start, target_speed=speed, dt=dt)
+        way.append((state.north, state.east))
+        if math.hypot(target[0] - state.north, target[1] - state.east) <= radius:
+            break
+    ne = np.array(way)
+    return keep_out.least_clearance(lat + ne[:, 0] / _M_PER_DEG, lon + ne[:, 1] / east_per_deg)
 
 
 def rest_of_part(

@@ -31,7 +31,13 @@ from typing import Any, TypeVar
 
 from app.errors import Conflict, RoverUnavailable
 from app.rover.builder import set_off_from
-from app.rover.guard import KeepOut, distance_to_route, past_waypoint, rest_of_part
+from app.rover.guard import (
+    KeepOut,
+    clearance_onto_next_leg,
+    distance_to_route,
+    past_waypoint,
+    rest_of_part,
+)
 from app.rover.protocol import (
     DO_SET_ACTUATOR,
     MISSION_RESULTS,
@@ -69,6 +75,11 @@ VEHICLE_PARAMS = {
 PASSED_M = 0.3
 # Metres from a stop within which a rover beyond it is taken to have reached it.
 STOP_PASSED_M = 1.5
+# Metres a rover must move to count as moving (`RoverLink._stalled`): more than a creep.
+MOVED_M = 0.5
+# Turns back onto a leg after a waypoint passed wide, per part (`RoverLink._move_on`); each
+# moves the rover on by at least one waypoint, and a turn's own corners can be missed too.
+MAX_REJOINS = 3
 # Metres a rover in a stop may coast from PX4's hold point before the point is moved to it.
 RECENTRE_M = 0.25
 # Streams PX4 sends on its API link that FieldAnt does not read: (message id, Hz).
@@ -113,7 +124,9 @@ class RoverLink:
         lost_timeout_s: float = 30.0,
         confirm_timeout_s: float = 8.0,
         off_route_m: float = 3.0,
-        keep_out_m: float = 0.4,
+        keep_out_m: float = 0.3,
+        rejoin_clearance_m: float = 0.1,
+        stall_timeout_s: float = 60.0,
         hold_drift_m: float = 1.5,
         pump: PumpWiring | None = None,
         resume: ActiveMission | None = None,
@@ -125,6 +138,10 @@ class RoverLink:
         self.confirm_timeout_s = confirm_timeout_s
         self.off_route_m = off_route_m
         self.keep_out_m = keep_out_m
+        #: the least clearance PX4's way back onto a leg may have after a waypoint passed
+        #: wide (less, and the link turns the rover onto it itself)
+        self.rejoin_clearance_m = rejoin_clearance_m
+        self.stall_timeout_s = stall_timeout_s
         #: how far the rover may move during a stop before it is disarmed
         self.hold_drift_m = hold_drift_m
         self.pump = pump or PumpWiring()
@@ -321,15 +338,46 @@ class RoverLink:
                 self._set(connected=False, lat=None, lon=None, home=None, heading=None)
 
     async def _watchdog(self) -> None:
-        """Close a recording as interrupted once the vehicle has been gone too long."""
+        """Close a recording as interrupted once the vehicle has been gone too long, or
+        has stood still too long while it should drive (`_stalled`)."""
         while True:
             await asyncio.sleep(0.5)
             if self._lost_at is None:
+                await self._stalled()
                 continue
+            if self.recording is not None:  # standing still is not known while it is gone
+                self.recording.moved_at = time.monotonic()
             gone = time.monotonic() - self._lost_at
             self._set(lost_for_s=round(gone, 1))
             if gone > self.lost_timeout_s and self.recording is not None:
                 await self._finish("interrupted", f"no message from the rover for {gone:.0f} s")
+
+    async def _stalled(self) -> None:
+        """End a mission whose rover stands still while it should drive. Its mission
+        would wait for ever: a disarmed PX4 rover in MISSION mode said "active" for 240 s
+        (a campaign's second cruise), and a stuck one, or one PX4 put in HOLD itself, would
+        too. Stops and the link's own holds and uploads are not standing still."""
+        rec = self.recording
+        if rec is None or self._finishing:
+            return
+        now = time.monotonic()
+        if rec.advancing or rec.recovering or not rec.started:
+            rec.moved_at = now
+            return
+        still = now - rec.moved_at
+        if still <= self.stall_timeout_s:
+            return
+        mode, armed = self._get("mode"), self._get("armed")
+        log.warning("rover has not moved for %.0f s in part %d: stopping", still, rec.part + 1)
+        with contextlib.suppress(Exception):  # a stuck rover must not flood where it stands
+            await self._hold_vehicle()
+            await self._set_pump(self.pump.off_value)
+            await self.action.disarm()
+        await self._finish(
+            "interrupted",
+            f"the rover has not moved for {still:.0f} s in part {rec.part + 1} "
+            f"({mode or 'no mode'}, {'armed' if armed else 'disarmed'})",
+        )
 
     async def _watch_position(self) -> None:
         with contextlib.suppress(Exception):
@@ -344,6 +392,8 @@ class RoverLink:
             rec = self.recording
             if rec is not None:
                 rec.pending.append(Sample(time.time(), lat, lon, self._get("pump") or 0.0))
+                if rec.moved_from is None or distance_m(rec.moved_from, (lat, lon)) > MOVED_M:
+                    rec.moved_from, rec.moved_at = (lat, lon), time.monotonic()
                 self._guard(rec, lat, lon)
                 self._move_on(rec, lat, lon)
 
@@ -392,6 +442,25 @@ class RoverLink:
             rec.advancing = True
             self._hold_task = self._loop.create_task(self._stop_past_end(rec, active))
             return
+        heading = self._get("heading")
+        keep_out = self._keep_out
+        if keep_out is not None and heading is not None and rec.rejoins < MAX_REJOINS:
+            clear = clearance_onto_next_leg(
+                self._on_vehicle, seq, lat, lon, heading, keep_out, self.vehicle
+            )
+            if clear < self.rejoin_clearance_m:
+                log.info(
+                    "rover passed item %d of part %d outside PX4's acceptance radius, and "
+                    "PX4's way back onto the next leg comes %.2f m from water, obstacles or "
+                    "the field's edge: holding it and turning it onto that leg",
+                    seq,
+                    rec.part + 1,
+                    clear,
+                )
+                rec.rejoins += 1
+                rec.recovering = True
+                self._hold_task = self._loop.create_task(self._resend_from_here(rec, seq + 1))
+                return
         log.info(
             "rover passed item %d of part %d outside PX4's acceptance radius: going on",
             seq,
@@ -439,12 +508,10 @@ class RoverLink:
             log.warning("could not move the rover on to item %d: %s", seq, exc)
 
     async def _recover(self, rec: Recording, off: float, deep: float) -> None:
-        from mavsdk.plugins.mission_raw import MissionRawError
-
         seq = self._current.get("seq", 0)
-        try:
-            rec.recoveries += 1
-            if rec.recoveries > 3:
+        rec.recoveries += 1
+        if rec.recoveries > 3:
+            try:
                 await self._hold_vehicle()
                 log.warning("rover off its route a 4th time in part %d: stopping", rec.part + 1)
                 await self._finish(
@@ -452,16 +519,26 @@ class RoverLink:
                     f"the rover left its route {rec.recoveries} times in part {rec.part + 1} "
                     f"({off:.0f} m off, {deep:.1f} m into water, obstacles or off the field)",
                 )
-                return
-            log.warning(
-                "rover %.1f m off its route and %.1f m into water, obstacles or off the field, "
-                "heading for item %d of part %d: holding it and sending the rest of the part "
-                "from where it stands",
-                off,
-                deep,
-                seq,
-                rec.part + 1,
-            )
+            finally:
+                rec.recovering = False
+            return
+        log.warning(
+            "rover %.1f m off its route and %.1f m into water, obstacles or off the field, "
+            "heading for item %d of part %d: holding it and sending the rest of the part "
+            "from where it stands",
+            off,
+            deep,
+            seq,
+            rec.part + 1,
+        )
+        await self._resend_from_here(rec, seq)
+
+    async def _resend_from_here(self, rec: Recording, seq: int) -> None:
+        """Hold the rover, then send the part from item ``seq`` on, setting off from where
+        it stands with a turn onto the leg into that item (`app.rover.guard.rest_of_part`)."""
+        from mavsdk.plugins.mission_raw import MissionRawError
+
+        try:
             await self._hold_vehicle()
             lat, lon = self._get("lat"), self._get("lon")
             part = rest_of_part(
@@ -858,7 +935,7 @@ class RoverLink:
                         return
                     await asyncio.sleep(1.0)
             rec.part += 1
-            rec.recoveries = 0  # the limit is per part
+            rec.recoveries = rec.rejoins = 0  # the limits are per part
             self._set(part=rec.part + 1)
         finally:
             rec.advancing = False

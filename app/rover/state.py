@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
@@ -95,9 +96,15 @@ class Recording:
     #: rover was put back on its route in this part (`app.rover.guard`)
     total: int = 0
     recoveries: int = 0
+    #: times the link turned the rover back onto a leg itself (`RoverLink._move_on`)
+    rejoins: int = 0
     recovering: bool = False
     #: the last waypoint the link took as passed (`RoverLink._move_on`): (upload, seq)
     moved_on: tuple[int, int] | None = None
+    #: where the rover last set off from and when (monotonic s): a rover that moves no
+    #: more while it should drive is stalled (`RoverLink._watchdog`)
+    moved_from: tuple[float, float] | None = None
+    moved_at: float = field(default_factory=time.monotonic)
 
 
 def real_position(lat: float, lon: float) -> bool:

@@ -8,7 +8,13 @@ import numpy as np
 import pytest
 
 from app.rover.builder import LEAD_IN_M
-from app.rover.guard import KeepOut, distance_to_route, past_waypoint, rest_of_part
+from app.rover.guard import (
+    KeepOut,
+    clearance_onto_next_leg,
+    distance_to_route,
+    past_waypoint,
+    rest_of_part,
+)
 from app.rover.protocol import (
     DO_CHANGE_SPEED,
     DO_SET_ACTUATOR,
@@ -172,3 +178,32 @@ def test_how_far_past_a_waypoint_the_rover_is_along_the_leg_into_it() -> None:
     assert past_waypoint(PART, 2, LAT, LON + 1 * M_LON) is None
     assert past_waypoint(PART, 6, LAT, LON + 21 * M_LON) == pytest.approx(1, abs=0.01)
     assert past_waypoint(PART, 3, LAT, LON + 11 * M_LON) is None  # not a waypoint
+
+
+def test_the_way_back_onto_the_next_leg_after_a_wide_pass_is_checked_for_obstacles() -> None:
+    """As in a PX4 farm run: the rover passed item 4 1.2 m wide (to the north, heading
+    north-east); moved on, PX4 steers from there at the leg from item 4 to item 6. A tree
+    the route clears by 1 m lies on that way: its clearance is negative (the link then
+    turns the rover onto the leg itself, and the turn it sends keeps out of the tree)."""
+    georef = GeoReference(LAT + 20 * M_LAT, LON - 10 * M_LON, 1.0)  # row 20 - north
+    open_field = parse_text("\n".join(["." * 40] * 40))
+    terrain = open_field.terrain.copy()
+    terrain[20 - 2, 11 + 10] = OBSTACLE  # the cell north [1, 2) x east [11, 12)
+    keep_out = KeepOut(FieldGrid(terrain, cell_size=1.0), georef)
+    lat, lon, heading = LAT + 1.2 * M_LAT, LON + 10.4 * M_LON, 45.0
+    route = np.linspace(0, 20, 201)
+    assert keep_out.least_clearance(np.full(201, LAT), LON + route * M_LON) > 0.9
+
+    assert clearance_onto_next_leg(PART, 4, lat, lon, heading, KeepOut(open_field, georef)) > 5
+    assert clearance_onto_next_leg(PART, 4, lat, lon, heading, keep_out) < 0
+    # Facing the leg, the rover turns onto it before the tree.
+    assert clearance_onto_next_leg(PART, 4, lat, lon, 135.0, keep_out) > 0.3
+    assert clearance_onto_next_leg(PART, 6, lat, lon, heading, keep_out) == math.inf
+
+    rest = rest_of_part(PART, 6, lat, lon, heading, keep_out=keep_out)
+    corners = np.array(
+        [(it.x / 1e7, it.y / 1e7) for it in rest if it.command == NAV_WAYPOINT], dtype=float
+    )
+    legs = zip(corners[:-1], corners[1:], strict=True)
+    dense = np.vstack([a + (b - a) * t for a, b in legs for t in np.linspace(0, 1, 40)])
+    assert keep_out.deepest(dense[:, 0], dense[:, 1]) == 0.0

@@ -10,6 +10,7 @@ from __future__ import annotations
 import json
 import os
 import signal
+import time
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
@@ -368,6 +369,86 @@ def test_a_waypoint_passed_wide_of_is_taken_as_passed(stack: dict[str, Any]) -> 
     assert cruise["extra"]["metres"] < 1.1 * mission["forecast"]["metres"] + 1.0
 
 
+def test_a_wide_pass_whose_way_back_nears_no_go_ground_is_turned_onto_the_leg(
+    tmp_path: Path,
+) -> None:
+    """Moved on after a waypoint passed wide, PX4 steers from where it is at the next leg,
+    and once cut across a tree's corner that way. Where the model of that way comes
+    closer to no-go ground than FIELDANT_ROVER_REJOIN_CLEARANCE_M (here: any way at
+    all), the link holds the rover and sends the part on from the next waypoint with a
+    turn onto its leg, instead of MISSION_SET_CURRENT."""
+    port = free_udp_port()
+    (tmp_path / "farm.txt").write_text("\n".join(FARM) + "\n")
+    server = Server(
+        tmp_path,
+        free_port(),
+        FIELDANT_ROVER_URL=f"udpin://127.0.0.1:{port}",
+        FIELDANT_ROVER_REJOIN_CLEARANCE_M="100",
+        **ENV,
+    )
+    server.start()
+    rover_log = tmp_path / "rejoin-rover.log"
+    try:
+        with (
+            server.client() as api,
+            sim_rover(
+                *rover_args(tmp_path, "--miss-after", "3"), speedup=4, port=port, log=rover_log
+            ),
+        ):
+            field, plan = planned_round(api)
+            wait_for(lambda: connected(api), 20, "the rover link")
+            mission = api.post(f"/api/plans/{plan['id']}/rounds/1/mission").json()
+            assert api.post(f"/api/missions/{mission['id']}/start").status_code == 200
+            done = wait_for(lambda: ended(api, mission["id"]), 120, "the mission to end")
+            assert done["state"] == "complete", done
+            cruise = api.get(f"/api/fields/{field['id']}/cruises").json()["items"][-1]
+        log = server.log.read_text()
+        assert "holding it and turning it onto that leg" in log
+        assert "off its route" not in log
+        # No set-current for the waypoint it turned past; any later plain move-on has one.
+        assert rover_log.read_text().count("MISSION_SET_CURRENT") == log.count(": going on")
+        assert cruise["extra"]["metres"] < 1.2 * mission["forecast"]["metres"] + 3.0
+    finally:
+        server.stop()
+
+
+def test_a_rover_that_stands_still_mid_mission_ends_it_interrupted(tmp_path: Path) -> None:
+    """A rover whose wheels stop turning mid-part (stuck, or disarmed in MISSION mode as
+    PX4 once was) leaves its mission "active" for ever: after
+    FIELDANT_ROVER_STALL_TIMEOUT_S without moving, the link holds and disarms it and ends
+    the mission interrupted, saying why; the cruise is recorded up to there."""
+    port = free_udp_port()
+    (tmp_path / "farm.txt").write_text("\n".join(FARM) + "\n")
+    server = Server(
+        tmp_path,
+        free_port(),
+        FIELDANT_ROVER_URL=f"udpin://127.0.0.1:{port}",
+        FIELDANT_ROVER_STALL_TIMEOUT_S="4",
+        **ENV,
+    )
+    server.start()
+    try:
+        with (
+            server.client() as api,
+            sim_rover(*rover_args(tmp_path, "--stall-after", "4"), speedup=4, port=port),
+        ):
+            field, plan = planned_round(api)
+            wait_for(lambda: connected(api), 20, "the rover link")
+            mission = api.post(f"/api/plans/{plan['id']}/rounds/1/mission").json()
+            assert api.post(f"/api/missions/{mission['id']}/start").status_code == 200
+            began = time.monotonic()
+            done = wait_for(lambda: ended(api, mission["id"]), 60, "the mission to end")
+            took = time.monotonic() - began
+            wait_for(lambda: api.get("/api/rover").json()["armed"] is False, 10, "a disarm")
+            cruise = api.get(f"/api/fields/{field['id']}/cruises").json()["items"][-1]
+        assert done["state"] == "interrupted", done
+        assert "the rover has not moved for" in done["reason"], done
+        assert took < 30  # four seconds after it stuck, not the mission's own length
+        assert cruise["status"] == "interrupted" and cruise["extra"]["metres"] > 0
+    finally:
+        server.stop()
+
+
 def test_a_stop_passed_wide_of_is_held_where_the_rover_is(stack: dict[str, Any]) -> None:
     """As PX4's rover did in SITL: coming into a spray stop on a sharp turn, it missed
     the part's last waypoint and drove straight on, spraying, until the guard put it back
@@ -403,7 +484,8 @@ def test_a_stop_passed_wide_of_is_held_where_the_rover_is(stack: dict[str, Any])
 
 
 def test_a_rover_running_into_keep_out_ground_is_held_at_once(tmp_path: Path) -> None:
-    """With the off-route limit out of the way, the field's own ground stops a runaway:
+    """With the off-route limit and the turn back after a wide pass out of the way, the
+    field's own ground stops a runaway:
     the rover is held once it is FIELDANT_ROVER_KEEP_OUT_M into water, obstacles or off
     the field."""
     port = free_udp_port()
@@ -413,7 +495,8 @@ def test_a_rover_running_into_keep_out_ground_is_held_at_once(tmp_path: Path) ->
         free_port(),
         FIELDANT_ROVER_URL=f"udpin://127.0.0.1:{port}",
         FIELDANT_ROVER_OFF_ROUTE_M="100",
-        FIELDANT_ROVER_KEEP_OUT_M="0.5",
+        FIELDANT_ROVER_KEEP_OUT_M="0.25",
+        FIELDANT_ROVER_REJOIN_CLEARANCE_M="-10",  # the runaway is not turned back first
         **ENV,
     )
     server.start()
@@ -435,7 +518,7 @@ def test_a_rover_running_into_keep_out_ground_is_held_at_once(tmp_path: Path) ->
         from planner.clearance import clearance_at
 
         deepest = float(max(-clearance_at(grid, r - 0.5, c - 0.5).min(), 0.0))
-        assert 0.5 < deepest < 1.5  # it got in, and was held within a metre
+        assert 0.25 < deepest < 1.25  # it got in, and was held within a metre
         assert "into water, obstacles or off the field" in server.log.read_text()
     finally:
         server.stop()

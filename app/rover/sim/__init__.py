@@ -70,6 +70,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         action="store_true",
         help="pass the first stop (a last waypoint) without taking it, on along its leg",
     )
+    parser.add_argument(
+        "--stall-after",
+        type=int,
+        default=0,
+        help="after N waypoints, the wheels turn no more while the mission stays active",
+    )
     parser.add_argument("--no-sensor", action="store_true", help="carry no drought sensor")
     parser.add_argument("--truth-map", help="field map whose drought truth the sensor reads")
     parser.add_argument(
@@ -98,6 +104,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             args.miss_after,
             args.hold_coast,
             args.miss_stop,
+            args.stall_after,
         ),
         truth=truth,
         sensor=not args.no_sensor,

@@ -59,6 +59,7 @@ class Faults:
     miss_after: int = 0
     hold_coast: float = 0.0
     miss_stop: bool = False
+    stall_after: int = 0
 
 
 class SimRover:
@@ -90,6 +91,7 @@ class SimRover:
             hold_coast=self.faults.hold_coast,
             hold_creep=self.faults.hold_creep,
             miss_stop=self.faults.miss_stop,
+            stall_after=self.faults.stall_after,
         )
         self.armed = False
         self.battery = 100.0

@@ -28,6 +28,9 @@ Pure Python over `planner.vehicle` (no MAVLink here), so it is testable on its o
   waypoint, with a leg into it) without taking it and follows the leg's extension, as
   PX4's SIH rover did in SITL coming into a spray stop on a 45-degree turn 0.95 m before
   it. HOLD ends it.
+* ``stall_after`` (a fault, for good): after that many waypoints reached, the wheels
+  turn no more (stuck in mud, a motor gone) while the mission stays active, as the
+  disarmed PX4 rover in MISSION mode sat in a campaign's second cruise.
 * ``hold_coast`` (a fault, m/s): a mission ends with the rover rolling on at that speed,
   throttle 0, slowing by 0.2 m/s each second, from a hold point where it ended; past
   NAV_ACC_RAD from it, it drives back in a loop, as PX4's SIH rover did (SITL: 0.5 m
@@ -82,6 +85,7 @@ class Executor:
     _missed: bool = False
     miss_stop: bool = False
     _missed_stop: bool = False
+    stall_after: int = 0
     _carried: float = 0.0
 
     @property
@@ -185,6 +189,9 @@ class Executor:
             self._target = target
         nxt = self._next_position(self.current)
         dist = math.hypot(target[0] - s.north, target[1] - s.east)
+        if self.stall_after and self.reached >= self.stall_after:
+            s.speed = 0.0
+            return events
         if self.running_away:  # straight on along the rover's heading, never accepting
             ahead = (s.north + 1e3 * math.cos(s.heading), s.east + 1e3 * math.sin(s.heading))
             step(v, s, target=ahead, leg_start=(s.north, s.east), target_speed=speed, dt=dt)
