@@ -36,8 +36,8 @@ class Settings(BaseSettings):
     #: holding it: under the 0.5 m the track must stay within, since PX4's rover brakes
     #: on 0.15-0.2 m (farm: held at 0.28 m, deepest 0.44 m); not lower, as PX4 cuts
     #: corners 0.2 m into no-go ground and each hold costs a recovery (orchard: at 0.13 m,
-    #: three holds in one part ended the cruise). Depths measured before 2026-12-18 read
-    #: 0.125 m deeper (docs/rover.md).
+    #: three holds in one part ended the cruise). The earlier runs in docs/rover.md read
+    #: depths 0.125 m too deep (a raster pixel), so held at "0.4" and "0.25" then.
     rover_keep_out_m: float = Field(default=0.3, gt=0, le=10)
     #: the least clearance from no-go ground that PX4's own way back onto a leg may have
     #: after the rover passed a waypoint wide; less, and the link turns it onto the leg
