@@ -76,6 +76,7 @@ def _rover_link(settings: Settings, factory: sessionmaker[Session]) -> RoverLink
         off_route_m=settings.rover_off_route_m,
         keep_out_m=settings.rover_keep_out_m,
         rejoin_clearance_m=settings.rover_rejoin_clearance_m,
+        edge_m=settings.rover_edge_m,
         stall_timeout_s=settings.rover_stall_timeout_s,
         pump=PumpWiring(
             servo=settings.pump_servo,

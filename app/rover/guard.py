@@ -3,8 +3,8 @@
 PX4's rover (SIH Ackermann, SITL) sometimes overshoots a waypoint outside its acceptance
 radius and then drives straight on for good (a farm run ended 390 m off the field, an
 orchard run drove through the pond). The link watches the distance from the rover to
-the part it drives, and how deep it is inside water, obstacles or beyond the field's
-edge (`KeepOut`); past either limit it holds the rover and sends the rest of the part
+the part it drives, how deep it is inside water or obstacles and how far beyond the
+field's edge (`KeepOut`); past any limit it holds the rover and sends the rest of the part
 again, starting where the rover stands.
 """
 
@@ -25,7 +25,7 @@ from app.rover.protocol import (
     MissionItemSpec,
 )
 from planner import FieldGrid, GeoReference
-from planner.clearance import clearance_at
+from planner.clearance import beyond_edge, clearance_at
 from planner.dubins import Curve, words
 from planner.vehicle import State, Vehicle, acceptance_radius, step
 
@@ -34,24 +34,58 @@ _M_PER_DEG = 111_320.0
 
 @dataclass(frozen=True)
 class KeepOut:
-    """The field's non-drivable ground (water, obstacles, beyond the edge)."""
+    """Where the rover must not go: water and obstacles, and more than ``edge_m`` metres
+    beyond the field's edge.
+
+    The map's edge is not a wall: past it lies a headland, a track or the next field, and
+    a forward-only rover that turns back at the edge (1.5 m turns) goes past it. A farm
+    run was ended by holding at the edge: the rover stood 0.7 m past it facing out, and
+    every turn back went deeper. A fence or a ditch at the edge belongs on the map.
+    """
 
     field: FieldGrid
     georef: GeoReference
+    edge_m: float = 1.5
 
     def depth(self, lat: float, lon: float) -> float:
-        """Metres inside non-drivable ground at ``lat, lon`` (0 on drivable ground)."""
-        return self.deepest(np.array([lat]), np.array([lon]))
+        """Metres inside water or obstacles at ``lat, lon`` (0 elsewhere)."""
+        return max(-float(self._hazard_clearance(np.array([lat]), np.array([lon])).min()), 0.0)
+
+    def beyond(self, lat: float, lon: float) -> float:
+        """Metres beyond the field's edge at ``lat, lon`` (0 inside it)."""
+        r, c = self._cells(np.array([lat]), np.array([lon]))
+        return float(beyond_edge(self.field, r, c)[0])
 
     def deepest(self, lat: NDArray[np.float64], lon: NDArray[np.float64]) -> float:
-        """The deepest of the points ``lat, lon`` inside non-drivable ground (metres)."""
+        """How far (metres) the worst of the points ``lat, lon`` is into water or
+        obstacles, or beyond ``edge_m`` past the field's edge (0 when none is)."""
         return max(-self.least_clearance(lat, lon), 0.0)
 
     def least_clearance(self, lat: NDArray[np.float64], lon: NDArray[np.float64]) -> float:
-        """The least clearance (metres, negative inside no-go ground) of ``lat, lon``."""
-        r, c = self.georef.latlon_to_grid(lat, lon)
-        clear = clearance_at(self.field, np.asarray(r) - 0.5, np.asarray(c) - 0.5)
+        """The least clearance (metres, negative inside) of the points ``lat, lon`` from
+        water, obstacles and the line ``edge_m`` beyond the field's edge."""
+        r, c = self._cells(lat, lon)
+        rows, cols = self.field.shape
+        inside = np.minimum(
+            np.minimum(r + 0.5, rows - 0.5 - r), np.minimum(c + 0.5, cols - 0.5 - c)
+        )
+        to_edge = np.where(
+            inside > 0, inside * self.field.cell_size, -beyond_edge(self.field, r, c)
+        )
+        clear = np.minimum(clearance_at(self.field, r, c, edge=False), self.edge_m + to_edge)
         return float(clear.min(initial=np.inf))
+
+    def _hazard_clearance(
+        self, lat: NDArray[np.float64], lon: NDArray[np.float64]
+    ) -> NDArray[np.float64]:
+        return clearance_at(self.field, *self._cells(lat, lon), edge=False)
+
+    def _cells(
+        self, lat: NDArray[np.float64], lon: NDArray[np.float64]
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Cell-centre coordinates (`planner.clearance`) of ``lat, lon``."""
+        r, c = self.georef.latlon_to_grid(lat, lon)
+        return np.asarray(r, dtype=np.float64) - 0.5, np.asarray(c, dtype=np.float64) - 0.5
 
 
 def distance_to_route(lat: float, lon: float, items: list[MissionItemSpec]) -> float:

@@ -75,6 +75,8 @@ VEHICLE_PARAMS = {
 PASSED_M = 0.3
 # Metres from a stop within which a rover beyond it is taken to have reached it.
 STOP_PASSED_M = 1.5
+# Metres deeper than where it was held that a recovery may take the rover on its way out.
+ESCAPE_SLACK_M = 0.2
 # Metres a rover must move to count as moving (`RoverLink._stalled`): more than a creep.
 MOVED_M = 0.5
 # Turns back onto a leg after a waypoint passed wide, per part (`RoverLink._move_on`); each
@@ -126,6 +128,7 @@ class RoverLink:
         off_route_m: float = 3.0,
         keep_out_m: float = 0.3,
         rejoin_clearance_m: float = 0.1,
+        edge_m: float = 1.5,
         stall_timeout_s: float = 60.0,
         hold_drift_m: float = 1.5,
         pump: PumpWiring | None = None,
@@ -142,6 +145,8 @@ class RoverLink:
         #: wide (less, and the link turns the rover onto it itself)
         self.rejoin_clearance_m = rejoin_clearance_m
         self.stall_timeout_s = stall_timeout_s
+        #: how far beyond the field's edge the rover may go (`app.rover.guard.KeepOut`)
+        self.edge_m = edge_m
         #: how far the rover may move during a stop before it is disarmed
         self.hold_drift_m = hold_drift_m
         self.pump = pump or PumpWiring()
@@ -409,10 +414,16 @@ class RoverLink:
         if self._current.get("state") != 3 or self._get("mode") != "MISSION":
             return
         off = distance_to_route(lat, lon, self._on_vehicle)
-        deep = self._keep_out.depth(lat, lon) if self._keep_out is not None else 0.0
-        if off > self.off_route_m or deep > self.keep_out_m:
+        keep_out = self._keep_out
+        deep = keep_out.depth(lat, lon) if keep_out is not None else 0.0
+        out = keep_out.beyond(lat, lon) if keep_out is not None else 0.0
+        # A part that set off from inside may drive out, not deeper (`_escape_from_here`).
+        rec.escape = (min(rec.escape[0], deep), min(rec.escape[1], out))
+        deep_ok = max(self.keep_out_m, rec.escape[0] + ESCAPE_SLACK_M)
+        out_ok = max(self.edge_m, rec.escape[1] + ESCAPE_SLACK_M)
+        if off > self.off_route_m or deep > deep_ok or out > out_ok:
             rec.recovering = True
-            self._hold_task = self._loop.create_task(self._recover(rec, off, deep))
+            self._hold_task = self._loop.create_task(self._recover(rec, off, deep, out))
 
     def _move_on(self, rec: Recording, lat: float, lon: float) -> None:
         """Take a waypoint the rover passed wide of as reached: PX4 is told to go on to
@@ -507,7 +518,7 @@ class RoverLink:
         except MavlinkDirectError as exc:
             log.warning("could not move the rover on to item %d: %s", seq, exc)
 
-    async def _recover(self, rec: Recording, off: float, deep: float) -> None:
+    async def _recover(self, rec: Recording, off: float, deep: float, out: float) -> None:
         seq = self._current.get("seq", 0)
         rec.recoveries += 1
         if rec.recoveries > 3:
@@ -517,17 +528,19 @@ class RoverLink:
                 await self._finish(
                     "interrupted",
                     f"the rover left its route {rec.recoveries} times in part {rec.part + 1} "
-                    f"({off:.0f} m off, {deep:.1f} m into water, obstacles or off the field)",
+                    f"({off:.0f} m off, {deep:.1f} m into water or obstacles, {out:.1f} m "
+                    "beyond the field's edge)",
                 )
             finally:
                 rec.recovering = False
             return
         log.warning(
-            "rover %.1f m off its route and %.1f m into water, obstacles or off the field, "
-            "heading for item %d of part %d: holding it and sending the rest of the part "
-            "from where it stands",
+            "rover %.1f m off its route, %.1f m into water or obstacles and %.1f m beyond "
+            "the field's edge, heading for item %d of part %d: holding it and sending the "
+            "rest of the part from where it stands",
             off,
             deep,
+            out,
             seq,
             rec.part + 1,
         )
@@ -541,6 +554,7 @@ class RoverLink:
         try:
             await self._hold_vehicle()
             lat, lon = self._get("lat"), self._get("lon")
+            self._escape_from_here(rec)
             part = rest_of_part(
                 self._on_vehicle, seq, lat, lon, self._get("heading"), keep_out=self._keep_out
             )
@@ -809,6 +823,8 @@ class RoverLink:
         self._loop.call_soon_threadsafe(self._load, mission)
 
     def _load(self, mission: ActiveMission) -> None:
+        if mission.keep_out is not None:
+            mission = replace(mission, keep_out=replace(mission.keep_out, edge_m=self.edge_m))
         self.active = mission
 
     async def start_mission(self, mission_id: int) -> None:
@@ -831,6 +847,7 @@ class RoverLink:
                 last_state=self._current.get("state", 0),
                 total=len(self.active.parts[0]),
             )
+            self._escape_from_here(self.recording)
             self._finishing = False
             self._set(part=1, parts=len(self.active.parts))
             try:
@@ -936,9 +953,21 @@ class RoverLink:
                     await asyncio.sleep(1.0)
             rec.part += 1
             rec.recoveries = rec.rejoins = 0  # the limits are per part
+            self._escape_from_here(rec)
             self._set(part=rec.part + 1)
         finally:
             rec.advancing = False
+
+    def _escape_from_here(self, rec: Recording) -> None:
+        """A part that sets off where the rover stands: if that is inside water or
+        obstacles, or past the field's edge, the rover can only drive out from there, so
+        the guard lets it go no deeper than that (plus slack) for the rest of the part.
+        Held 0.7 m past the edge, a farm run's every recovery set it off again at once."""
+        lat, lon, keep_out = self._get("lat"), self._get("lon"), self._keep_out
+        if keep_out is None or lat is None or lon is None:
+            rec.escape = (0.0, 0.0)
+            return
+        rec.escape = (keep_out.depth(lat, lon), keep_out.beyond(lat, lon))
 
     async def _stop_creeping(self, watch: _HoldWatch, active: ActiveMission) -> None:
         """Keep a rover still during a stop. PX4's rover in HOLD drives back to its hold
@@ -959,8 +988,8 @@ class RoverLink:
 
         watch.disarmed = True
         log.warning(
-            "rover moving during a stop (%.1f m from where it stopped, %.1f m into water, "
-            "obstacles or off the field): disarming it until the next part",
+            "rover moving during a stop (%.1f m from where it stopped, %.1f m into water or "
+            "obstacles): disarming it until the next part",
             drift,
             deep,
         )
@@ -1064,6 +1093,7 @@ class RoverLink:
         rec = self.recording = Recording(
             mission.id, part=part, started=True, total=len(mission.parts[part])
         )
+        self._escape_from_here(rec)
         self._on_vehicle = mission.parts[part]
         self._set(recording=True, part=part + 1, parts=len(mission.parts))
         if state == 5:  # the part ended while no one was watching: carry on from its stop

@@ -98,6 +98,9 @@ class Recording:
     recoveries: int = 0
     #: times the link turned the rover back onto a leg itself (`RoverLink._move_on`)
     rejoins: int = 0
+    #: the least depth into water or obstacles, and beyond the field's edge, since the
+    #: part set off (`RoverLink._escape_from_here`)
+    escape: tuple[float, float] = (0.0, 0.0)
     recovering: bool = False
     #: the last waypoint the link took as passed (`RoverLink._move_on`): (upload, seq)
     moved_on: tuple[int, int] | None = None

@@ -32,7 +32,10 @@ class CruiseDetails(Read):
     metres: float | None = Field(default=None, description="metres driven")
     seconds: float | None = Field(default=None, description="seconds from first to last sample")
     incursion_m: float | None = Field(
-        default=None, description="deepest the rover went into water, obstacles or off the field"
+        default=None, description="deepest the rover went into water or obstacles, metres"
+    )
+    off_field_m: float | None = Field(
+        default=None, description="farthest the rover went beyond the field's edge, metres"
     )
     forecast: Forecast | None = Field(default=None, description="what the mission forecast")
     track: list[TrackPoint] | None = Field(

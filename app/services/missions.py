@@ -25,7 +25,7 @@ from app.services import fields, plans
 from app.services.fields import georef_of, grid_of
 from app.services.paging import Window, page
 from planner import FieldGrid, GeoReference, irrigated_mask
-from planner.clearance import clearance_at, clearance_map
+from planner.clearance import beyond_edge, clearance_at, clearance_map
 from planner.vehicle import Vehicle
 
 ROVER_SENSOR = "rover"
@@ -159,7 +159,7 @@ def active_of(*, session: Session, mission: Mission) -> ActiveMission:
     """What the rover link needs to know of a recorded mission (and of its field)."""
     field = fields.get(session=session, field_id=mission.field_id)
     grid = grid_of(field)
-    clearance_map(grid)  # computed here, not in the rover link's thread
+    clearance_map(grid, edge=False)  # computed here, not in the rover link's thread
     return ActiveMission(
         id=mission.id,
         parts=[[MissionItemSpec(**it) for it in part] for part in mission.parts],
@@ -234,7 +234,8 @@ def track_of(*, session: Session, mission_id: int) -> NDArray[np.float64]:
 @dataclass(frozen=True)
 class _Driven:
     """What a recorded track did on its field: the cells it crossed, the water it gave
-    (litres per sample and per crop cell, cells sprayed) and how deep it went."""
+    (litres per sample and per crop cell, cells sprayed), how deep it went into water or
+    obstacles and how far beyond the field's edge."""
 
     positions: NDArray[np.float64]
     path: list[list[int]]
@@ -242,6 +243,7 @@ class _Driven:
     sprayed: NDArray[np.bool_]
     per_cell: NDArray[np.float64]
     incursion_m: float
+    off_field_m: float
 
 
 def _driven(
@@ -269,10 +271,17 @@ def _driven(
         near = irrigated_mask(grid.shape, cells[k : k + 1], radius) & grid.crop
         if near.any():
             per_cell[near] += delivered[k] / near.sum()
-    # How deep the rover went into obstacles, water or off the field (cell-centre units).
-    depth = -clearance_at(grid, gr - 0.5, gc - 0.5) if len(positions) else np.zeros(1)
+    # How deep the rover went into obstacles or water, how far off the field.
+    depth = -clearance_at(grid, gr - 0.5, gc - 0.5, edge=False) if len(positions) else np.zeros(1)
+    beyond = beyond_edge(grid, gr - 0.5, gc - 0.5) if len(positions) else np.zeros(1)
     return _Driven(
-        positions, path, delivered, sprayed, per_cell, float(max(depth.max(initial=0.0), 0.0))
+        positions,
+        path,
+        delivered,
+        sprayed,
+        per_cell,
+        float(max(depth.max(initial=0.0), 0.0)),
+        float(beyond.max(initial=0.0)),
     )
 
 
@@ -317,6 +326,7 @@ def store_cruise(
             "metres": round(_metres(driven.positions), 2),
             "seconds": round(float(track[-1, 0] - track[0, 0]), 1) if len(track) else 0.0,
             "incursion_m": round(driven.incursion_m, 3),
+            "off_field_m": round(driven.off_field_m, 3),
             "forecast": mission.forecast,
             "track": _decimated(driven.positions),
             "litres_per_cell": [

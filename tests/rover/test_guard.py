@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -207,3 +208,30 @@ def test_the_way_back_onto_the_next_leg_after_a_wide_pass_is_checked_for_obstacl
     legs = zip(corners[:-1], corners[1:], strict=True)
     dense = np.vstack([a + (b - a) * t for a, b in legs for t in np.linspace(0, 1, 40)])
     assert keep_out.deepest(dense[:, 0], dense[:, 1]) == 0.0
+
+
+def test_keep_out_tells_water_and_obstacles_from_the_field_s_edge() -> None:
+    """Water and obstacles are kept out of from their edge on; the map's edge only from
+    ``edge_m`` beyond it (a rover turning back at the edge goes past it)."""
+    georef = GeoReference(LAT + 20 * M_LAT, LON - 10 * M_LON, 1.0)  # row 20 - north
+    terrain = parse_text("\n".join(["." * 40] * 40)).terrain.copy()
+    terrain[20 - 2, 11 + 10] = OBSTACLE  # the cell north [1, 2) x east [11, 12)
+    keep_out = KeepOut(FieldGrid(terrain, cell_size=1.0), georef, edge_m=1.5)
+    in_tree = (LAT + 1.3 * M_LAT, LON + 11.5 * M_LON)
+    past_edge = (LAT + 21.0 * M_LAT, LON + 5.0 * M_LON)  # 1 m north of row 0's edge
+    row = float(georef.latlon_to_grid([in_tree[0]], [in_tree[1]])[0][0])
+    assert 18.5 < row < 18.75  # 0.25-0.5 m into the tree, from its side facing row 19
+    assert keep_out.depth(*in_tree) == pytest.approx(19 - row, abs=0.07)
+    assert keep_out.beyond(*in_tree) == 0.0
+    assert keep_out.depth(*past_edge) == 0.0
+    assert keep_out.beyond(*past_edge) == pytest.approx(1.0, abs=0.02)
+
+    def deepest(point: tuple[float, float], k: KeepOut = keep_out) -> float:
+        return k.deepest(np.array([point[0]]), np.array([point[1]]))
+
+    assert deepest(past_edge) == 0.0  # within the 1.5 m allowed
+    assert deepest(past_edge, replace(keep_out, edge_m=0.25)) == pytest.approx(0.75, abs=0.02)
+    assert deepest(in_tree) == keep_out.depth(*in_tree)
+    # Inside the field, 2 m from its edge and far from the tree: 2 + 1.5 m to the limit.
+    inside = (np.array([LAT + 18.0 * M_LAT]), np.array([LON + 5.0 * M_LON]))
+    assert keep_out.least_clearance(*inside) == pytest.approx(3.5, abs=0.05)

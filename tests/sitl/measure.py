@@ -184,6 +184,7 @@ def _drive(
         "watered": f"{int((watered & planned).sum())}/{int(planned.sum())}",
         # The cruise's own figure: from every sample (the stored track is thinned).
         "deepest_m": cruise["extra"]["incursion_m"],
+        "off_field_m": cruise["extra"].get("off_field_m"),
         "end_m": round(float(np.hypot(r[-1] - 0.5 - target[0], c[-1] - 0.5 - target[1])), 2),
         "link_lost_polls": len(lost),
         "lost_in_log": log.count("vehicle lost"),

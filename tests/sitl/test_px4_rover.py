@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 
 from planner import GeoReference, drought_truth, irrigated_mask, parse_text
-from planner.clearance import clearance_at
+from planner.clearance import beyond_edge, clearance_at
 from tests.waiting import wait_for
 
 from .px4 import Px4, build_dir, stack
@@ -106,7 +106,8 @@ def test_px4_drives_the_default_plan_and_the_cruise_is_recorded(sitl: dict[str, 
     track = np.array(cruise["extra"]["track"])
     r, c = georef.latlon_to_grid(track[:, 1], track[:, 2])
     end = np.hypot(r[-1] - 0.5 - TARGET[0], c[-1] - 0.5 - TARGET[1])
-    deepest = max(-clearance_at(grid, r - 0.5, c - 0.5).min(), 0.0)
+    deepest = max(-clearance_at(grid, r - 0.5, c - 0.5, edge=False).min(), 0.0)
+    off_field = beyond_edge(grid, r - 0.5, c - 0.5).max()
     planned = irrigated_mask(grid.shape, np.array(result["path"]), 1) & grid.crop
     watered = np.zeros(grid.shape, dtype=bool)
     for a, b in cruise["irrigated"]:
@@ -120,12 +121,14 @@ def test_px4_drives_the_default_plan_and_the_cruise_is_recorded(sitl: dict[str, 
         f"{cruise['extra']['metres']:.1f} m (forecast {mission['distance_m']:.1f} m), "
         f"{cruise['litres']:.2f} L recorded vs {mission['litres']:.2f} L forecast, "
         f"{int((watered & planned).sum())}/{int(planned.sum())} planned crop cells watered, "
-        f"deepest {deepest:.2f} m into water/obstacles, end {end:.2f} m from the target, "
+        f"deepest {deepest:.2f} m into water/obstacles, {off_field:.2f} m off the field, "
+        f"end {end:.2f} m from the target, "
         f"{len(readings)} cells read"
     )
     assert end < 1.0  # it drove the whole route
     assert cruise["extra"]["metres"] > 0.8 * mission["distance_m"]
     assert deepest < 0.5 and cruise["extra"]["incursion_m"] < 0.5
+    assert off_field < 1.5 and cruise["extra"]["off_field_m"] < 1.5
     assert (watered & planned).sum() >= 0.8 * planned.sum()
     assert cruise["litres"] == pytest.approx(mission["litres"], rel=0.3)
     assert len(readings) >= 5
