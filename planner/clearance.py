@@ -88,14 +88,30 @@ def _tile(field: FieldGrid, ti: int, tj: int, edge: bool) -> NDArray[np.float64]
 
 
 def clearance_at(
-    field: FieldGrid, rows: NDArray[np.float64], cols: NDArray[np.float64], *, edge: bool = True
+    field: FieldGrid,
+    rows: NDArray[np.float64],
+    cols: NDArray[np.float64],
+    *,
+    edge: bool = True,
+    edge_m: float = 0.0,
 ) -> NDArray[np.float64]:
     """Clearance (metres) at cell-centre coordinates (an integer pair is a cell's centre).
 
     The values of `clearance_map` (``edge`` as there), computed tile by tile where asked
     (a 400x400 field's whole raster is 10 million pixels; a route or a pond's shore
-    touches a few tiles).
+    touches a few tiles). With ``edge_m``, the field's edge counts as ``edge_m`` metres
+    further out than it is (headland a rover may use), water and obstacles as they are.
     """
+    if edge and edge_m > 0:
+        hazards = clearance_at(field, rows, cols, edge=False)
+        n_rows, n_cols = field.shape
+        r, c = np.asarray(rows, dtype=np.float64), np.asarray(cols, dtype=np.float64)
+        inside = np.minimum(
+            np.minimum(r + 0.5, n_rows - 0.5 - r), np.minimum(c + 0.5, n_cols - 0.5 - c)
+        )
+        to_edge = np.where(inside > 0, inside * field.cell_size, -beyond_edge(field, r, c))
+        edged: NDArray[np.float64] = np.minimum(hazards, to_edge + edge_m)
+        return edged
     k = SUPERSAMPLE
     n_rows, n_cols = field.shape
     # Cell (r, c) covers [r - 0.5, r + 0.5) and the raster starts one cell before row 0.

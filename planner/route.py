@@ -58,6 +58,9 @@ class RouteParams:
     min_stop_gap: float = 3.0
     clearance: float = 0.75
     flow_step: float = 0.05
+    #: metres beyond the field's edge a manoeuvre may use (headland; 0: the edge is a
+    #: wall); water and obstacles keep ``clearance`` whatever this is
+    edge_m: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -258,12 +261,13 @@ def _clearances(
     cell: float,
     near: NDArray[np.float64] | None,
     step: float = 0.1,
+    edge_m: float = 0.0,
 ) -> tuple[float, float]:
     """Least clearance of the curves and of the corners PX4 drives them by: away from
     ``near``, and within 1.5 m of it (a refill point, which must be reached)."""
     pts = np.vstack([np.vstack([c.sample(step), _densify(c.polygon(), step)]) for c in curves])
     cells = _to_cells(pts, cell)
-    clear = clearance_at(field, cells[:, 0], cells[:, 1])
+    clear = clearance_at(field, cells[:, 0], cells[:, 1], edge_m=edge_m)
     if near is None:
         return float(clear.min()), math.inf
     close = np.hypot(*(pts - near).T) < 1.5
@@ -342,7 +346,11 @@ def _manoeuvre(
                             candidates.append((total, back, fore, [first, second]))
     candidates.sort(key=lambda c: (round(c[0], 3), c[1] + c[2]))
     near = at if through else None
-    own = float(clearance_at(field, *_to_cells(at[None, :], cell).T)[0]) if through else math.inf
+    own = (
+        float(clearance_at(field, *_to_cells(at[None, :], cell).T, edge_m=params.edge_m)[0])
+        if through
+        else math.inf
+    )
     # The full clearance first; where the field is too tight for it, less (PX4 strays up
     # to about 0.6 m from such curves: the route's forecast track shows how close it gets).
     # Both halves of a curve through ``at`` pair with many others: each curve is
@@ -354,7 +362,9 @@ def _manoeuvre(
         for curve in curves:
             got = memo.get((id(curve), step))
             if got is None:
-                got = memo[(id(curve), step)] = _clearances(field, [curve], cell, near, step)
+                got = memo[(id(curve), step)] = _clearances(
+                    field, [curve], cell, near, step, params.edge_m
+                )
             far, close = min(far, got[0]), min(close, got[1])
         return far, close
 
@@ -575,7 +585,7 @@ def plan_route(
         vehicle=v,
     )
     track_cells = _to_cells(np.stack([track.north, track.east], axis=1), cell)
-    depth = -clearance_at(field, track_cells[:, 0], track_cells[:, 1])
+    depth = -clearance_at(field, track_cells[:, 0], track_cells[:, 1], edge_m=rp.edge_m)
     return Route(
         points=_to_cells(pts, cell),
         flow=np.array([vx.flow for vx in out]),

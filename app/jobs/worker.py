@@ -24,6 +24,7 @@ from app.services.fields import georef_of, grid_of
 from app.services.history import field_state
 from app.services.plans import planner_params
 from planner import PlanCancelled, PlannerError, plan
+from planner.route import RouteParams
 from planner.vehicle import Vehicle
 
 JOB_NICENESS = 10
@@ -71,6 +72,7 @@ def run_job(db_url: str, job_id: int, progress_interval: float = 0.25, attempt: 
             assert field is not None
             grid, georef = grid_of(field), georef_of(field)
             params = planner_params(record.params)
+            edge_m = float(record.params.get("edge_m", 0.0))
             state = field_state(session=s, field=field, grid=grid, params=params)
             request = (record.start_row, record.start_col), (record.target_row, record.target_col)
             rounds, algorithm, seed = record.rounds, record.algorithm, record.seed
@@ -103,6 +105,7 @@ def run_job(db_url: str, job_id: int, progress_interval: float = 0.25, attempt: 
             state=state,
             callback=progress,
             vehicle=Vehicle(speed=params.irrigation.speed),
+            route_params=RouteParams(edge_m=edge_m),
         )
         rounds_json = [
             round_to_dict(

@@ -38,7 +38,7 @@ from app.rover.protocol import (
 )
 from planner import FieldGrid, GeoReference, IrrigationPlan, PlannerError
 from planner.irrigation import ACTIONS
-from planner.route import Route, plan_route
+from planner.route import Route, RouteParams, plan_route
 from planner.vehicle import Vehicle
 
 NAN = math.nan
@@ -171,6 +171,7 @@ def build_mission(
     vehicle: Vehicle,
     pump_l_per_s: float,
     heading_deg: float | None = None,
+    route_params: RouteParams | None = None,
 ) -> BuiltMission:
     """The mission for a stored round result; ``heading_deg`` is the rover's, from north.
 
@@ -184,7 +185,7 @@ def build_mission(
     if heading_deg is not None and math.isfinite(heading_deg):
         heading = math.radians(heading_deg - georef.rotation)
     try:
-        route = plan_route(field, water, vehicle=vehicle, heading=heading)
+        route = plan_route(field, water, vehicle=vehicle, heading=heading, params=route_params)
     except PlannerError as exc:
         raise MissionError(str(exc)) from None
     lat, lon = georef.cell_to_latlon(route.points[:, 0], route.points[:, 1])

@@ -64,15 +64,7 @@ class KeepOut:
     def least_clearance(self, lat: NDArray[np.float64], lon: NDArray[np.float64]) -> float:
         """The least clearance (metres, negative inside) of the points ``lat, lon`` from
         water, obstacles and the line ``edge_m`` beyond the field's edge."""
-        r, c = self._cells(lat, lon)
-        rows, cols = self.field.shape
-        inside = np.minimum(
-            np.minimum(r + 0.5, rows - 0.5 - r), np.minimum(c + 0.5, cols - 0.5 - c)
-        )
-        to_edge = np.where(
-            inside > 0, inside * self.field.cell_size, -beyond_edge(self.field, r, c)
-        )
-        clear = np.minimum(clearance_at(self.field, r, c, edge=False), self.edge_m + to_edge)
+        clear = clearance_at(self.field, *self._cells(lat, lon), edge_m=self.edge_m)
         return float(clear.min(initial=np.inf))
 
     def _hazard_clearance(

@@ -62,6 +62,7 @@ def build_for_round(
     field = fields.get(session=session, field_id=plan.field_id)
     speed = float(plan.params.get("speed", settings.rover_speed_m_s))
     pump = float(plan.params.get("pump_l_per_s", settings.pump_l_per_s))
+    edge_m = float(plan.params.get("edge_m", 0.0))  # as the plan's routes were made
     base = vehicle or Vehicle()
     args = (
         field.terrain,
@@ -72,6 +73,7 @@ def build_for_round(
         replace(base, speed=speed),
         pump,
         heading_deg,
+        edge_m,
     )
     try:
         built = (run or _call)(_build, *args)
@@ -93,9 +95,11 @@ def _build(
     vehicle: Vehicle,
     pump: float,
     heading_deg: float | None,
+    edge_m: float,
 ) -> BuiltMission:
     """`build_mission` from plain data (it runs in a worker process)."""
     from planner import GeoReference, parse_text
+    from planner.route import RouteParams
 
     return build_mission(
         parse_text(terrain, cell_size=cell_size),
@@ -105,6 +109,7 @@ def _build(
         vehicle=vehicle,
         pump_l_per_s=pump,
         heading_deg=heading_deg,
+        route_params=RouteParams(edge_m=edge_m),
     )
 
 

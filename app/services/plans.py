@@ -91,6 +91,7 @@ def create(
         "speed": settings.rover_speed_m_s,
         "pump_l_per_s": settings.pump_l_per_s,
         "refill_seconds": settings.refill_seconds,
+        "edge_m": settings.rover_edge_m,
     }
     planner_params(params)  # the planner validates its own ranges too
     plan = Plan(

@@ -101,6 +101,25 @@ def test_no_room_to_turn_is_an_error_that_names_the_cell() -> None:
         plan_route(lane, plan, heading=-math.pi / 2)
 
 
+def test_headland_beyond_the_edge_lets_a_rover_in_a_corner_turn_round() -> None:
+    """A rover parked in a corner facing into it (where a cruise ended) cannot turn
+    round within the field; with ``edge_m`` of headland beyond the edge it can, keeping
+    ``clearance`` from the line ``edge_m`` out and from water and obstacles."""
+    from planner.clearance import beyond_edge
+    from planner.route import RouteParams
+
+    plan = straight_plan(OPEN, [(1, c) for c in range(12, 4, -1)])  # west along row 1
+    facing_north_east = math.pi / 4
+    with pytest.raises(NoPathError, match="turn the rover by hand"):
+        plan_route(OPEN, plan, heading=facing_north_east)
+    route = plan_route(OPEN, plan, heading=facing_north_east, params=RouteParams(edge_m=1.5))
+    assert route.kind[1] == MANOEUVRE and route.track.completed
+    track = route.track_cells
+    beyond = beyond_edge(OPEN, track[:, 0], track[:, 1])
+    assert 0 < beyond.max() < 1.5  # the forecast track used the headland, not past its end
+    assert route.incursion == 0.0
+
+
 def test_room_to_turn_needs_a_circle_on_drivable_ground() -> None:
     field = parse_text("\n".join(["~......"] * 6))
     corner, bank, inland = (0, 1), (3, 1), (3, 4)

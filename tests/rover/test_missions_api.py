@@ -485,9 +485,9 @@ def test_a_stop_passed_wide_of_is_held_where_the_rover_is(stack: dict[str, Any])
 
 def test_a_rover_running_into_keep_out_ground_is_held_at_once(tmp_path: Path) -> None:
     """With the off-route limit and the turn back after a wide pass out of the way, the
-    field's own ground stops a runaway:
-    the rover is held once it is FIELDANT_ROVER_KEEP_OUT_M into water, obstacles or off
-    the field."""
+    field's own ground stops a runaway: the rover is held once it is
+    FIELDANT_ROVER_KEEP_OUT_M into water or obstacles, or FIELDANT_ROVER_EDGE_M beyond
+    the field's edge."""
     port = free_udp_port()
     (tmp_path / "farm.txt").write_text("\n".join(FARM) + "\n")
     server = Server(
@@ -496,6 +496,7 @@ def test_a_rover_running_into_keep_out_ground_is_held_at_once(tmp_path: Path) ->
         FIELDANT_ROVER_URL=f"udpin://127.0.0.1:{port}",
         FIELDANT_ROVER_OFF_ROUTE_M="100",
         FIELDANT_ROVER_KEEP_OUT_M="0.25",
+        FIELDANT_ROVER_EDGE_M="0.5",
         FIELDANT_ROVER_REJOIN_CLEARANCE_M="-10",  # the runaway is not turned back first
         **ENV,
     )
@@ -515,11 +516,13 @@ def test_a_rover_running_into_keep_out_ground_is_held_at_once(tmp_path: Path) ->
         grid = parse_text("\n".join(FARM))
         track = np.array(cruise["extra"]["track"])
         r, c = GeoReference(LAT0, LON0, 1.0).latlon_to_grid(track[:, 1], track[:, 2])
-        from planner.clearance import clearance_at
+        from planner.clearance import beyond_edge
 
-        deepest = float(max(-clearance_at(grid, r - 0.5, c - 0.5).min(), 0.0))
-        assert 0.25 < deepest < 1.25  # it got in, and was held within a metre
-        assert "into water, obstacles or off the field" in server.log.read_text()
+        # This runaway leaves across the field's edge (water and obstacles: test_guard).
+        off_field = float(beyond_edge(grid, r - 0.5, c - 0.5).max())
+        assert 0.5 < off_field < 1.5  # it got out, and was held within a metre
+        assert cruise["extra"]["off_field_m"] == pytest.approx(off_field, abs=0.01)
+        assert "m beyond the field's edge, heading for" in server.log.read_text()
     finally:
         server.stop()
 

@@ -148,6 +148,51 @@ def test_px4_drives_the_default_plan_and_the_cruise_is_recorded(sitl: dict[str, 
     assert second["total_coverage"] >= (watered & grid.crop).sum() / grid.crop.sum() - 1e-9
 
 
+def test_px4_drives_a_campaign_that_chooses_its_ends(sitl: dict[str, Any]) -> None:
+    """Two cruises in a row on a fresh field, each planned when the one before it is
+    recorded, from where PX4's rover stands (where the test before left it, or home)
+    into the crop no cruise has reached: both driven to the end, the second setting off
+    where the first stopped, each off water and obstacles and with its forecast water."""
+    api: httpx.Client = sitl["api"]
+    field = api.post(
+        "/api/fields", json={"name": "sitl campaign", "grid": FIELD, "lat": LAT0, "lon": LON0}
+    ).json()
+    wait_for(lambda: ready(api), 90, "PX4's link, GPS fix and home")
+    made = api.post(f"/api/fields/{field['id']}/campaigns", json={"cruises": 2, "plan": {}})
+    assert made.status_code == 202, made.text
+    campaign = wait_for(
+        lambda: (
+            (c := api.get(f"/api/campaigns/{made.json()['id']}").json())["state"] != "running" and c
+        ),
+        600,
+        "the campaign to end",
+        every=1.0,
+    )
+    assert campaign["state"] == "complete", campaign["error"]
+    grid = parse_text("\n".join(FIELD))
+    georef = GeoReference(LAT0, LON0, 1.0)
+    cruises = sorted(
+        api.get(f"/api/fields/{field['id']}/cruises").json()["items"], key=lambda c: c["id"]
+    )
+    assert [c["status"] for c in cruises] == ["complete", "complete"]
+    ends = []
+    for cruise, mission_id in zip(cruises, campaign["mission_ids"], strict=True):
+        mission = api.get(f"/api/missions/{mission_id}").json()
+        assert mission["state"] == "complete" and cruise["extra"]["mission_id"] == mission_id
+        track = np.array(cruise["extra"]["track"])
+        r, c = georef.latlon_to_grid(track[:, 1], track[:, 2])
+        ends.append(((r[0], c[0]), (r[-1], c[-1])))
+        assert max(-clearance_at(grid, r - 0.5, c - 0.5, edge=False).min(), 0.0) < 0.5
+        assert beyond_edge(grid, r - 0.5, c - 0.5).max() < 1.5
+        forecast = mission["forecast"]
+        assert cruise["extra"]["metres"] > 0.8 * forecast["metres"]
+        assert cruise["litres"] == pytest.approx(forecast["litres"], rel=0.3, abs=0.5)
+    (_, first_end), (second_start, _) = ends
+    assert np.hypot(*np.subtract(second_start, first_end)) < 1.5  # set off where it stopped
+    watered = [{tuple(x) for x in c["irrigated"] if grid.crop[tuple(x)]} for c in cruises]
+    assert watered[1] - watered[0], "the second cruise reached crop the first did not"
+
+
 def test_px4_refusals_are_reported_in_its_own_words(sitl: dict[str, Any]) -> None:
     """A mission PX4 stores but will not run, and a start without one."""
     import asyncio
