@@ -117,7 +117,10 @@ def build_parser() -> argparse.ArgumentParser:
     )
     m.add_argument("--seed", type=_bounded(0, LIMITS.seed), default=0, help="default 0")
     m.add_argument(
-        "--rover", choices=["none", "sim"], default="none", help="drive through the rover?"
+        "--rover",
+        choices=["none", "sim"],
+        default="none",
+        help="sim: the simulated rover drives each colony cruise, and its track waters the field",
     )
     m.add_argument("--start", type=_cell, help="start cell ROW,COL (default: the map's S)")
     m.add_argument("--target", type=_cell, help="target cell ROW,COL (default: the map's T)")
@@ -226,10 +229,6 @@ def _plan(args: argparse.Namespace) -> int:
 def _simulate(args: argparse.Namespace) -> int:
     from app.season import ALGORITHMS, render, run_season, write_plots
 
-    if args.rover == "sim":
-        raise UsageError(
-            "--rover sim is not built yet: a season runs through the planner alone (--rover none)"
-        )
     field = _load(args)
     start = args.start or field.start
     target = args.target or field.target
@@ -243,6 +242,7 @@ def _simulate(args: argparse.Namespace) -> int:
         days=args.days,
         seed=args.seed,
         colony=ColonyParams(ants=args.ants, iterations=args.iterations),
+        rover=args.rover,
     )
     name = field.name or args.map
     print(render(name, runs, as_json=args.json, seed=args.seed))

@@ -1,18 +1,30 @@
 """``fieldant simulate``: a season on one field, the Bayesian colony against its baselines.
 
 Runs `planner.season.simulate_season` for each algorithm on the same truth and weather
-(one seed), prints a table of totals (or one JSON object) and, with ``--plots DIR``,
+(one seed), the colonies' cruises planned only or driven by the simulated rover
+(`SimulatedRover`), prints a table of totals (or one JSON object) and, with ``--plots DIR``,
 writes PNG plots of the daily series (matplotlib, no display needed).
 """
 
 from __future__ import annotations
 
 import json
+from collections.abc import Callable
 from dataclasses import asdict
 from pathlib import Path
+from typing import Literal
 
-from planner import ColonyParams, FieldGrid, PlanParams
-from planner.season import SeasonAlgorithm, SeasonDay, SeasonParams, simulate_season
+import numpy as np
+
+from planner import ColonyParams, FieldGrid, GeoReference, PlanParams, RoundResult
+from planner.season import (
+    DrivenCruise,
+    SeasonAlgorithm,
+    SeasonDay,
+    SeasonParams,
+    simulate_season,
+)
+from planner.vehicle import Vehicle
 
 ALGORITHMS: tuple[SeasonAlgorithm, ...] = ("bayes", "classic", "uniform", "none")
 
@@ -27,6 +39,39 @@ def totals(days: list[SeasonDay]) -> dict[str, float]:
     }
 
 
+class SimulatedRover:
+    """A colony day's round driven by the simulated rover (`app.rover.sim.offline`): the
+    route for the vehicle (`planner.route`) becomes the mission FieldAnt would upload,
+    the rover drives it as ``fieldant sim-rover`` would, and its track gives the water
+    per cell, the cells its sensor read and the metres, as a recorded cruise does
+    (`app.services.missions.driven_on_field`). A round whose route could not be built is
+    not driven: no water that day."""
+
+    def __init__(self, field: FieldGrid, plan_params: PlanParams, vehicle: Vehicle) -> None:
+        self.field, self.params, self.vehicle = field, plan_params, vehicle
+        self.georef = GeoReference(20.0586, 110.3238, field.cell_size)  # any place will do
+
+    def __call__(self, result: RoundResult) -> DrivenCruise:
+        from app.rover.builder import MissionSettings, mission_of_route
+        from app.rover.sim.offline import drive_mission
+        from app.services.missions import driven_on_field, metres_driven
+
+        if result.route is None:
+            return DrivenCruise(np.zeros(self.field.shape), result.path[:1], 0.0, 0)
+        pump = self.params.irrigation.pump_l_per_s
+        settings = MissionSettings()
+        mission = mission_of_route(
+            result.route, self.georef, settings, speed=self.vehicle.speed, pump_l_per_s=pump
+        )
+        track = drive_mission(mission, settings, vehicle=self.vehicle)
+        driven = driven_on_field(
+            track, self.field, self.georef, radius=self.params.spray_radius, pump=pump
+        )
+        cells = np.array(driven.path, dtype=np.int64).reshape(-1, 2)
+        refills = sum(stop.refill for stop in mission.stops)
+        return DrivenCruise(driven.per_cell, cells, metres_driven(driven.positions), refills)
+
+
 def run_season(
     field: FieldGrid,
     start: tuple[int, int],
@@ -36,15 +81,35 @@ def run_season(
     days: int,
     seed: int,
     colony: ColonyParams,
+    rover: Literal["none", "sim"] = "none",
+    callback: Callable[[str, SeasonDay], bool | None] | None = None,
 ) -> dict[str, list[SeasonDay]]:
+    """Each algorithm's season on the same truth and weather; with ``rover="sim"`` the
+    colonies' cruises are driven by `SimulatedRover`. ``callback(algorithm, day)``
+    after each day; False cancels (`planner.PlanCancelled`)."""
     params = SeasonParams(days=days)
     plan_params = PlanParams(colony=colony)
-    return {
-        a: simulate_season(
-            field, start, target, algorithm=a, params=params, plan_params=plan_params, seed=seed
+    vehicle = Vehicle(speed=plan_params.irrigation.speed) if rover == "sim" else None
+    drive = SimulatedRover(field, plan_params, vehicle) if vehicle is not None else None
+    runs: dict[str, list[SeasonDay]] = {}
+    for a in algorithms:
+
+        def day_done(day: SeasonDay, a: str = a) -> bool | None:
+            return callback(a, day) if callback is not None else None
+
+        runs[a] = simulate_season(
+            field,
+            start,
+            target,
+            algorithm=a,
+            params=params,
+            plan_params=plan_params,
+            seed=seed,
+            callback=day_done,
+            vehicle=vehicle,
+            drive=drive,
         )
-        for a in algorithms
-    }
+    return runs
 
 
 def write_plots(runs: dict[str, list[SeasonDay]], folder: Path, title: str) -> list[Path]:

@@ -24,6 +24,7 @@ classic colony with the same dose rule as ``bayes``.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, fields, replace
 from typing import Literal
 
@@ -31,12 +32,13 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy import ndimage
 
-from planner.cruise import FieldState, PlanParams, after_cruise, drought_truth, plan
-from planner.errors import ParameterError
+from planner.cruise import FieldState, PlanParams, RoundResult, after_cruise, drought_truth, plan
+from planner.errors import ParameterError, PlanCancelled
 from planner.grid import WATER, Cell, FieldGrid
 from planner.irrigation import irrigated_mask
+from planner.vehicle import Vehicle
 
-__all__ = ["SeasonAlgorithm", "SeasonDay", "SeasonParams", "simulate_season"]
+__all__ = ["DrivenCruise", "SeasonAlgorithm", "SeasonDay", "SeasonParams", "simulate_season"]
 
 SeasonAlgorithm = Literal["bayes", "classic", "uniform", "none"]
 FloatGrid = NDArray[np.float64]
@@ -85,6 +87,18 @@ class SeasonDay:
     rain: bool
 
 
+@dataclass(frozen=True)
+class DrivenCruise:
+    """What a rover did with one day's round (``drive`` of `simulate_season`): litres it
+    gave each cell, the cells it drove over (in order; its sensor reads them), metres
+    and refills."""
+
+    litres_per_cell: FloatGrid
+    cells: NDArray[np.int64]
+    metres: float
+    refills: int
+
+
 def _evapotranspiration(field: FieldGrid, p: SeasonParams) -> FloatGrid:
     water = field.terrain == WATER
     if water.any():
@@ -113,6 +127,9 @@ def simulate_season(
     params: SeasonParams | None = None,
     plan_params: PlanParams | None = None,
     seed: int = 0,
+    callback: Callable[[SeasonDay], bool | None] | None = None,
+    vehicle: Vehicle | None = None,
+    drive: Callable[[RoundResult], DrivenCruise] | None = None,
 ) -> list[SeasonDay]:
     """Run a season of ``params.days`` days, one cruise a day from ``start`` to ``target``.
 
@@ -128,6 +145,14 @@ def simulate_season(
     seed : int, optional
         Seeds the initial truth, the weather, the sensor noise and the plans; the same
         seed gives every algorithm the same truth and weather.
+    callback : callable, optional
+        Called with each day once it is over; returning ``False`` cancels the season.
+    vehicle : Vehicle, optional
+        Each colony round is also routed for this vehicle (`planner.route`), for ``drive``.
+    drive : callable, optional
+        Drives a colony day's round and says what the rover did (a simulated rover,
+        ``app.season``): the water, the sensor's cells, metres and refills are then the
+        driven ones. Without it, the plan's own: its path and its doses.
 
     Returns
     -------
@@ -137,6 +162,8 @@ def simulate_season(
     ------
     ParameterError
         For an unknown algorithm.
+    PlanCancelled
+        When ``callback`` returned ``False``.
     """
     if algorithm not in ("bayes", "classic", "uniform", "none"):
         raise ParameterError(
@@ -176,19 +203,27 @@ def simulate_season(
                 params=pp,
                 seed=seed * 1000 + day,
                 state=state,
+                vehicle=vehicle,
             ).rounds[0]
-            path = r.path
+            if drive is None:
+                path = r.path
+                watered = irrigated_mask(field.shape, path, pp.spray_radius) & crop
+                dose = state.estimate(field, pp.estimate).dose
+                dry = watered & (dose >= pp.irrigation.dry_threshold)
+                volume = np.where(dry, per_cell * dose, 0.0)
+                litres, metres, refills = (
+                    r.irrigation.total_litres,
+                    r.irrigation.driven_metres,
+                    r.irrigation.refills,
+                )
+            else:
+                driven = drive(r)
+                path, volume = driven.cells.reshape(-1, 2), driven.litres_per_cell
+                watered = (volume > 0) & crop
+                litres, metres, refills = float(volume.sum()), driven.metres, driven.refills
             readings = np.full(field.shape, np.nan)
             sensed = truth[path[:, 0], path[:, 1]] + noise.normal(0, p.sensor_noise, len(path))
             readings[path[:, 0], path[:, 1]] = np.clip(sensed, 0.0, 1.0)
-            watered = irrigated_mask(field.shape, path, pp.spray_radius) & crop
-            dose = state.estimate(field, pp.estimate).dose
-            volume = np.where(watered & (dose >= pp.irrigation.dry_threshold), per_cell * dose, 0.0)
-            litres, metres, refills = (
-                r.irrigation.total_litres,
-                r.irrigation.driven_metres,
-                r.irrigation.refills,
-            )
             truth = _wet(truth, volume, per_cell, p.spread)
             state = after_cruise(field, state, watered, readings, pp)
             age = np.where(np.isfinite(readings), 0.0, age)
@@ -207,4 +242,6 @@ def simulate_season(
                 rain,
             )
         )
+        if callback is not None and callback(days[-1]) is False:
+            raise PlanCancelled(f"season cancelled after day {day} of {p.days}")
     return days

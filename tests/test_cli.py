@@ -134,6 +134,21 @@ def test_simulate_a_season_against_its_baselines(tmp_path: Path) -> None:
         assert (tmp_path / f"{name}.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     table = fieldant("simulate", "farm", "--days", "2", "--algorithm", "uniform")
     assert table.returncode == 0 and "stressed cell-days" in table.stdout
-    refused = fieldant("simulate", "farm", "--rover", "sim")
-    assert refused.returncode == 2 and "--rover sim is not built yet" in refused.stderr
+    refused = fieldant("simulate", "farm", "--rover", "boat")
+    assert refused.returncode == 2 and "invalid choice: 'boat'" in refused.stderr
     assert len(refused.stderr.splitlines()) == 1
+
+
+def test_simulate_a_season_driven_by_the_simulated_rover() -> None:
+    def totals(rover: str) -> dict[str, float]:
+        done = fieldant(
+            "simulate", "farm", "--days", "2", "--ants", "10", "--iterations", "5",
+            "--algorithm", "bayes", "--rover", rover, "--json",
+        )  # fmt: skip
+        assert done.returncode == 0, done.stderr
+        return json.loads(done.stdout)["algorithms"]["bayes"]["totals"]
+
+    planned, driven = totals("none"), totals("sim")
+    # The same plans, driven: about the planned water, and more metres (turns, refills).
+    assert driven["litres"] == pytest.approx(planned["litres"], rel=0.25)
+    assert driven["km"] > planned["km"]

@@ -2,8 +2,19 @@
 
 from fastapi import APIRouter
 
-from app.api import campaigns, cruises, fields, jobs, missions, plans, readings, rover, water
+from app.api import (
+    campaigns,
+    cruises,
+    fields,
+    jobs,
+    missions,
+    plans,
+    readings,
+    rover,
+    seasons,
+    water,
+)
 
 api_router = APIRouter(prefix="/api")
-for module in (fields, readings, plans, jobs, cruises, missions, rover, water, campaigns):
+for module in (fields, readings, plans, jobs, cruises, missions, rover, water, campaigns, seasons):
     api_router.include_router(module.router)

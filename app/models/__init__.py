@@ -7,5 +7,16 @@ from app.models.job import Job
 from app.models.mission import Mission, MissionSample
 from app.models.plan import Plan
 from app.models.reading import Reading
+from app.models.season import Season
 
-__all__ = ["Campaign", "Cruise", "Field", "Job", "Mission", "MissionSample", "Plan", "Reading"]
+__all__ = [
+    "Campaign",
+    "Cruise",
+    "Field",
+    "Job",
+    "Mission",
+    "MissionSample",
+    "Plan",
+    "Reading",
+    "Season",
+]

@@ -12,13 +12,19 @@ FINAL = (DONE, FAILED, CANCELLED)
 
 
 class Job(Base):
-    """A background planning job; the queue is this table (nothing lives only in memory)."""
+    """A background job: a plan's, or a simulated season's (one of ``plan_id`` and
+    ``season_id``); the queue is this table (nothing lives only in memory)."""
 
     __tablename__ = "job"
     __table_args__ = (Index("ix_job_state_id", "state", "id"),)
 
     id: Mapped[int] = mapped_column(Integer, primary_key=True)
-    plan_id: Mapped[int] = mapped_column(ForeignKey("plan.id", ondelete="CASCADE"), index=True)
+    plan_id: Mapped[int | None] = mapped_column(
+        ForeignKey("plan.id", ondelete="CASCADE"), index=True, nullable=True
+    )
+    season_id: Mapped[int | None] = mapped_column(
+        ForeignKey("season.id", ondelete="CASCADE"), index=True, nullable=True
+    )
     state: Mapped[str] = mapped_column(String(20), default=QUEUED)
     done: Mapped[int] = mapped_column(Integer, default=0)
     total: Mapped[int] = mapped_column(Integer, default=0)

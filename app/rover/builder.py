@@ -188,6 +188,24 @@ def build_mission(
         route = plan_route(field, water, vehicle=vehicle, heading=heading, params=route_params)
     except PlannerError as exc:
         raise MissionError(str(exc)) from None
+    return mission_of_route(route, georef, settings, speed=vehicle.speed, pump_l_per_s=pump_l_per_s)
+
+
+def mission_of_route(
+    route: Route,
+    georef: GeoReference,
+    settings: MissionSettings,
+    *,
+    speed: float,
+    pump_l_per_s: float,
+) -> BuiltMission:
+    """The mission that drives ``route`` (`planner.route`): one part per stop.
+
+    Raises
+    ------
+    MissionError
+        When a point is off the globe or a part would not fit the vehicle.
+    """
     lat, lon = georef.cell_to_latlon(route.points[:, 0], route.points[:, 1])
     for value, name, limit in ((lat, "latitude", 90), (lon, "longitude", 180)):
         bad = ~np.isfinite(value) | (np.abs(value) > limit)
@@ -200,7 +218,7 @@ def build_mission(
     stops: list[Stop] = []
     begin = 0
     for end in bounds:
-        part = _part(route, begin, end, lat, lon, settings, vehicle.speed)
+        part = _part(route, begin, end, lat, lon, settings, speed)
         if len(part) > settings.capacity:
             raise MissionError(
                 f"part {len(parts) + 1} of the mission has {len(part)} items, more than the "

@@ -15,10 +15,12 @@ class JobState(StrEnum):
 
 
 class JobRead(Read):
-    """A plan's background job: ``done`` of ``total`` iterations (all rounds)."""
+    """A background job: a plan's (``done`` of ``total`` iterations, all rounds) or a
+    season's (``done`` of ``total`` simulated days, all algorithms)."""
 
     id: int
-    plan_id: int
+    plan_id: int | None
+    season_id: int | None
     state: JobState
     done: int
     total: int

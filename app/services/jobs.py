@@ -7,7 +7,7 @@ from sqlalchemy.orm import Session
 
 from app.db import get_or_404, utcnow
 from app.errors import Conflict
-from app.models import Job, Plan
+from app.models import Job, Plan, Season
 from app.models.job import CANCELLED, FINAL, QUEUED, RUNNING
 
 
@@ -17,6 +17,20 @@ def enqueue(*, session: Session, plan: Plan) -> Job:
     session.add(job)
     session.flush()
     return job
+
+
+def enqueue_season(*, session: Session, season: Season) -> Job:
+    total = int(season.request["days"]) * len(season.request["algorithms"])
+    job = Job(season_id=season.id, state=QUEUED, total=total)
+    session.add(job)
+    session.flush()
+    return job
+
+
+def latest_for_season(*, session: Session, season_id: int) -> Job | None:
+    return session.scalars(
+        select(Job).where(Job.season_id == season_id).order_by(Job.id.desc()).limit(1)
+    ).first()
 
 
 def get(*, session: Session, job_id: int) -> Job:

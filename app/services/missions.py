@@ -237,7 +237,7 @@ def track_of(*, session: Session, mission_id: int) -> NDArray[np.float64]:
 
 
 @dataclass(frozen=True)
-class _Driven:
+class Driven:
     """What a recorded track did on its field: the cells it crossed, the water it gave
     (litres per sample and per crop cell, cells sprayed), how deep it went into water or
     obstacles and how far beyond the field's edge."""
@@ -251,9 +251,9 @@ class _Driven:
     off_field_m: float
 
 
-def _driven(
+def driven_on_field(
     track: NDArray[np.float64], grid: FieldGrid, georef: GeoReference, radius: int, pump: float
-) -> _Driven:
+) -> Driven:
     """Water comes from the pump flow the vehicle reported (full flow ``pump`` L/s); each
     interval's litres go to the crop cells within ``radius`` of where the rover was."""
     rows, cols = grid.shape
@@ -279,7 +279,7 @@ def _driven(
     # How deep the rover went into obstacles or water, how far off the field.
     depth = -clearance_at(grid, gr - 0.5, gc - 0.5, edge=False) if len(positions) else np.zeros(1)
     beyond = beyond_edge(grid, gr - 0.5, gc - 0.5) if len(positions) else np.zeros(1)
-    return _Driven(
+    return Driven(
         positions,
         path,
         delivered,
@@ -294,7 +294,7 @@ def store_cruise(
     *, session: Session, settings: Settings, mission_id: int, status: str, reason: str | None
 ) -> Cruise | None:
     """The cruise the rover really drove, from the mission's recorded track (see
-    `_driven`); the sensor's readings become one reading per cell (their mean and count).
+    `driven_on_field`); the sensor's readings become one reading per cell (their mean and count).
     """
     mission = session.get(Mission, mission_id)
     if mission is None or mission.state in ENDED:
@@ -304,7 +304,7 @@ def store_cruise(
     grid, georef = fields.grid_of(field), fields.georef_of(field)
     params = plan.params if plan else {}
     track = track_of(session=session, mission_id=mission_id)
-    driven = _driven(
+    driven = driven_on_field(
         track,
         grid,
         georef,
@@ -328,7 +328,7 @@ def store_cruise(
         extra={
             "mission_id": mission.id,
             "track_points": len(driven.positions),
-            "metres": round(_metres(driven.positions), 2),
+            "metres": round(metres_driven(driven.positions), 2),
             "seconds": round(float(track[-1, 0] - track[0, 0]), 1) if len(track) else 0.0,
             "incursion_m": round(driven.incursion_m, 3),
             "off_field_m": round(driven.off_field_m, 3),
@@ -361,7 +361,7 @@ def _decimated(positions: NDArray[np.float64], most: int = 3000) -> list[list[fl
     ]
 
 
-def _metres(positions: NDArray[np.float64], step_m: float = 0.3) -> float:
+def metres_driven(positions: NDArray[np.float64], step_m: float = 0.3) -> float:
     """Distance driven: the position estimate wanders a few centimetres while the rover
     stands, so only moves of ``step_m`` from the last counted point count."""
     if len(positions) < 2:

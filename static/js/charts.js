@@ -42,3 +42,15 @@ export function sensorChart(element, readings) {
     series: [{}, ...sensors.map((s, k) => ({ label: s, stroke: colours[k], spanGaps: true }))],
   }, [times, ...columns]);
 }
+
+/** One series per algorithm of a simulated season: `key` of each day. */
+export function seasonChart(element, runs, key, title, names) {
+  const colours = { bayes: "#d6139b", classic: "#1e5bb3", uniform: "#8b4513", none: "#555555" };
+  const days = runs[0].days.map((d) => d.day);
+  return place(element, {
+    title: `${title} a day`,
+    scales: { x: { time: false } },
+    axes: [{ label: "day" }, { label: title.toLowerCase() }],
+    series: [{ label: "day" }, ...runs.map((r) => ({ label: names[r.algorithm], stroke: colours[r.algorithm], width: 2 }))],
+  }, [days, ...runs.map((r) => r.days.map((d) => d[key]))]);
+}

@@ -9,6 +9,7 @@ import * as planning from "./panels/planning.js";
 import * as readings from "./panels/readings.js";
 import * as results from "./panels/results.js";
 import * as rover from "./panels/rover.js";
+import * as seasons from "./panels/seasons.js";
 import { $ } from "./store.js";
 
 const map = new MapView($("map"), { onHover: readings.showHover, onClick: planning.pickCell });
@@ -31,7 +32,7 @@ $("zoom-in").addEventListener("click", () => map.zoom(1.25));
 $("zoom-out").addEventListener("click", () => map.zoom(0.8));
 $("zoom-fit").addEventListener("click", () => map.fit());
 
-for (const panel of [fields, readings, planning, results, cruises, rover, campaigns]) panel.init(map);
+for (const panel of [fields, readings, planning, results, cruises, rover, campaigns, seasons]) panel.init(map);
 
 fields.loadFields().catch((err) => say($("map-error"), err));
 rover.watchRover().catch((err) => say($("rover-error"), err));

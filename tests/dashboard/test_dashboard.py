@@ -316,3 +316,47 @@ def test_a_campaign_from_the_rover_panel(page: Any, stack: dict[str, Any], tmp_p
     # The results show the campaign's latest plan: the route the rover drove last.
     assert page.input_value("#plan-select") == str(plans[1]["id"])
     shot(page, "campaign")
+
+
+def test_a_season_from_the_results_panel(page: Any, stack: dict[str, Any], tmp_path: Path) -> None:
+    """The season simulator with the plan form's ends and colony: progress, then each
+    algorithm's totals as the API has them and a chart a day; shown again after a reload."""
+    page.goto("/")
+    upload_field(page, tmp_path, "Season plot")
+    click_cell(page, *START)
+    click_cell(page, *TARGET)
+    page.click("#plan-form summary")
+    page.fill("#plan-form input[name=ants]", "10")
+    page.fill("#plan-form input[name=iterations]", "10")
+    page.click("#season-panel summary")
+    page.fill("#season-form input[name=days]", "4")
+    page.fill("#season-form input[name=season_seed]", "5")
+    page.click("#season-form button[type=submit]")
+    page.wait_for_function(
+        "document.querySelectorAll('#season-totals tr').length === 5", timeout=120_000
+    )
+    assert "done, 16 of 16 simulated days" in page.text_content("#season-state")
+    assert page.text_content("#season-error") == ""
+    field_id = page.evaluate("document.querySelector('#field-list [aria-current=true]').dataset.id")
+    (season,) = httpx.get(f"{stack['url']}/api/fields/{field_id}/seasons").json()
+    assert season["start"] == list(START) and season["target"] == list(TARGET)
+    assert season["seed"] == 5 and season["days"] == 4
+    rows = page.eval_on_selector_all(
+        "#season-totals tr", "rows => rows.slice(1).map(r => [...r.cells].map(c => c.textContent))"
+    )
+    expected = [
+        ["Bayesian colony", "classic colony", "every crop cell", "no water"][k] for k in range(4)
+    ]
+    assert [r[0] for r in rows] == expected
+    for row, run in zip(rows, season["runs"], strict=True):
+        assert row[1] == str(run["totals"]["stressed_cell_days"])
+        assert row[2] == f"{run['totals']['litres']:.0f}"
+    page.wait_for_selector("#season-stressed canvas")
+    page.wait_for_selector("#season-litres canvas")
+    assert "day" in page.text_content("#season-stressed")  # the x axis is labelled
+    shot(page, "season")
+    page.reload()
+    page.click(f"#field-list li[data-id='{field_id}'] button")
+    page.click("#season-panel summary")
+    page.wait_for_function("document.querySelectorAll('#season-totals tr').length === 5")
+    assert f"Season #{season['id']}" in page.text_content("#season-totals caption")

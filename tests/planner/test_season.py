@@ -70,3 +70,32 @@ def test_bad_seasons_are_refused() -> None:
     with pytest.raises(ParameterError, match="algorithm must be"):
         simulate_season(FARM, FARM.start, FARM.target, algorithm="dance")  # type: ignore[arg-type]
     assert np.isfinite(SeasonParams().et_per_day)
+
+
+def test_a_drive_decides_the_water_and_the_readings() -> None:
+    """With ``drive``, a colony day waters what the rover did: a rover that gives no
+    water leaves the crop as dry as no irrigation, on the same weather; its sensor's
+    cells are what the next day's plan knows."""
+    from planner.season import DrivenCruise
+
+    driven: list[int] = []
+
+    def dry_rover(result):  # type: ignore[no-untyped-def]
+        driven.append(result.round)
+        return DrivenCruise(np.zeros(FARM.shape), result.path, 12.5, 0)
+
+    none = season("none", days=4)
+    stalled = simulate_season(
+        FARM,
+        FARM.start,
+        FARM.target,
+        algorithm="bayes",
+        params=SeasonParams(days=4),
+        plan_params=QUICK,
+        seed=3,
+        drive=dry_rover,
+    )
+    assert len(driven) == 4
+    assert [d.stressed for d in stalled] == [d.stressed for d in none]
+    assert all(d.litres == 0 and d.metres == 12.5 and d.coverage == 0 for d in stalled)
+    assert sum(d.litres for d in season("bayes", days=4)) > 0  # planned, it waters

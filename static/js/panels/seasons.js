@@ -1,0 +1,87 @@
+// The season simulator: a month (or more) of simulated days on the selected field's map,
+// one cruise a day with the plan form's start, target and colony, the Bayesian colony
+// against the classic one, watering every crop cell every day, and not watering at all.
+import { api, say } from "../api.js";
+import { seasonChart } from "../charts.js";
+import { $, ask, on, state } from "../store.js";
+import { planRequest } from "./planning.js";
+
+const NAMES = { bayes: "Bayesian colony", classic: "classic colony", uniform: "every crop cell", none: "no water" };
+let source = null;
+
+async function submit(e) {
+  e.preventDefault();
+  say($("season-error"));
+  const f = e.target.elements;
+  try {
+    if (!state.field) throw new Error("Select or upload a field first.");
+    const plan = planRequest($("plan-form").elements);
+    const body = { start: plan.start, target: plan.target, colony: plan.colony, days: Number(f.days.value),
+                   rover: f.rover.value };
+    if (f.season_seed.value) body.seed = Number(f.season_seed.value);
+    watch(await api(`/fields/${state.field.id}/seasons`, { method: "POST", json: body }));
+  } catch (err) {
+    say($("season-error"), err);
+  }
+}
+
+function watch(season) {
+  if (source) source.close();
+  const bar = $("season-progress"), label = $("season-state"), cancel = $("cancel-season");
+  const show = (job) => {
+    bar.max = job.total || 1;
+    bar.value = job.done;
+    const how = season.rover === "sim" ? ", driven by the simulated rover" : "";
+    label.textContent = `Season #${season.id} (${season.days} days, seed ${season.seed}${how}): ` +
+      `${job.state}, ${job.done} of ${job.total} simulated days`;
+  };
+  show(season.job);
+  cancel.disabled = false;
+  cancel.onclick = () => api(`/jobs/${season.job.id}/cancel`, { method: "POST" }).catch((err) => say($("season-error"), err));
+  source = new EventSource(`/api/jobs/${season.job.id}/events`);
+  source.addEventListener("progress", (e) => show(JSON.parse(e.data)));
+  source.addEventListener("end", async (e) => {
+    source.close();
+    cancel.disabled = true;
+    const job = JSON.parse(e.data);
+    show(job);
+    if (job.error) say($("season-error"), new Error(`The season stopped: ${job.error}`));
+    if (job.state === "done") render(await api(`/seasons/${season.id}`));
+  });
+}
+
+function render(season) {
+  const table = $("season-totals");
+  table.textContent = "";
+  if (!season || !season.runs) return;
+  const head = table.insertRow();
+  for (const h of ["", "stressed cell-days", "litres", "km driven", "refills"]) {
+    head.append(Object.assign(document.createElement("th"), { textContent: h }));
+  }
+  for (const run of season.runs) {
+    const t = run.totals, row = table.insertRow();
+    for (const v of [NAMES[run.algorithm], t.stressed_cell_days, t.litres.toFixed(0), t.km.toFixed(2), t.refills]) {
+      row.insertCell().textContent = v;
+    }
+  }
+  table.createCaption().textContent = `Season #${season.id}: ${season.days} days from (${season.start}) to ` +
+    `(${season.target}), seed ${season.seed}. A stressed cell-day is a crop cell drier than 0.7 at a day's end.`;
+  seasonChart($("season-stressed"), season.runs, "stressed", "Stressed crop cells", NAMES);
+  seasonChart($("season-litres"), season.runs, "litres", "Litres", NAMES);
+}
+
+async function showLatest() {
+  const wanted = ask("seasons");
+  render(null);
+  $("season-state").textContent = "";
+  if (!state.field) return;
+  const seasons = await api(`/fields/${state.field.id}/seasons`);
+  if (!wanted()) return;
+  const latest = seasons.find((s) => s.runs);
+  if (latest) render(latest);
+}
+
+export function init() {
+  $("season-form").addEventListener("submit", submit);
+  on("field", () => showLatest().catch((err) => say($("season-error"), err)));
+}
