@@ -12,7 +12,7 @@ from app.deps import SettingsDep, WriteAccess
 from app.models import Mission
 from app.rover import exports
 from app.schemas.common import Page
-from app.schemas.mission import MissionPreview, MissionRead, MissionUploaded
+from app.schemas.mission import MissionPreview, MissionRead, MissionUploaded, TransitCreate
 from app.services import driving, fields, missions
 
 router = APIRouter(tags=["missions"])
@@ -57,6 +57,42 @@ async def upload_mission(
         link=request.app.state.rover,
         plan_id=plan_id,
         number=number,
+        cpu=request.app.state.cpu,
+    )
+    forecast = built.forecast()
+    response.headers["Location"] = f"/api/missions/{mission.id}"
+    return MissionUploaded(
+        **MissionRead.model_validate(mission).model_dump(),
+        distance_m=forecast["metres"],
+        seconds=forecast["seconds"],
+        litres=forecast["litres"],
+        verified=True,
+    )
+
+
+@router.post(
+    "/fields/{field_id}/transit",
+    status_code=201,
+    dependencies=[WriteAccess],
+    responses={
+        201: {"description": "Uploaded and read back", "headers": location("the mission")},
+        **errors(409, 503),
+    },
+)
+async def upload_transit(
+    request: Request, response: Response, settings: SettingsDep, field_id: int, data: TransitCreate
+) -> MissionUploaded:
+    """Upload a transit: the rover's shortest drivable way from where it stands to cell
+    ``to`` (say, the next cruise's start), pump off. Start it as any mission; its cruise
+    is recorded with no water (its sensor still reads)."""
+    with _factory(request)() as s:
+        fields.get(session=s, field_id=field_id)
+    mission, built = await driving.transit(
+        factory=_factory(request),
+        settings=settings,
+        link=request.app.state.rover,
+        field_id=field_id,
+        to=data.to,
         cpu=request.app.state.cpu,
     )
     forecast = built.forecast()

@@ -19,7 +19,8 @@ ENDED = (COMPLETE, STOPPED, INTERRUPTED)
 
 
 class Mission(Base):
-    """A plan round uploaded to the rover and verified by read-back.
+    """A plan round uploaded to the rover and verified by read-back, or a transit (no
+    plan, round 0): the rover driven to a cell with the pump off.
 
     ``state``: uploaded, running, complete, stopped or interrupted. ``stops`` are the holds
     the ground station makes (`app.rover.builder.Stop`); ``forecast`` is what the route
@@ -30,7 +31,9 @@ class Mission(Base):
 
     id: Mapped[int] = mapped_column(Integer, primary_key=True)
     field_id: Mapped[int] = mapped_column(ForeignKey("field.id", ondelete="CASCADE"), index=True)
-    plan_id: Mapped[int] = mapped_column(ForeignKey("plan.id", ondelete="CASCADE"), index=True)
+    plan_id: Mapped[int | None] = mapped_column(
+        ForeignKey("plan.id", ondelete="CASCADE"), index=True, nullable=True
+    )
     round: Mapped[int] = mapped_column(Integer)
     state: Mapped[str] = mapped_column(String(20))
     items: Mapped[list[dict[str, Any]]] = mapped_column(JSON)

@@ -37,7 +37,7 @@ from app.rover.protocol import (
     MissionItemSpec,
 )
 from planner import FieldGrid, GeoReference, IrrigationPlan, PlannerError
-from planner.irrigation import ACTIONS
+from planner.irrigation import ACTIONS, irrigation_plan
 from planner.route import Route, RouteParams, plan_route
 from planner.vehicle import Vehicle
 
@@ -189,6 +189,35 @@ def build_mission(
     except PlannerError as exc:
         raise MissionError(str(exc)) from None
     return mission_of_route(route, georef, settings, speed=vehicle.speed, pump_l_per_s=pump_l_per_s)
+
+
+def transit_mission(
+    field: FieldGrid,
+    georef: GeoReference,
+    path: NDArray[np.int64],
+    settings: MissionSettings,
+    *,
+    vehicle: Vehicle,
+    heading_deg: float | None = None,
+    route_params: RouteParams | None = None,
+) -> BuiltMission:
+    """The mission that drives ``path`` (cells) with the pump off: the route builder's
+    turns and legs, no spraying, no stops.
+
+    Raises
+    ------
+    MissionError
+        When the route cannot be driven or the mission would not fit the vehicle.
+    """
+    dry = irrigation_plan(field, path, np.zeros(field.shape), spray_radius=0)
+    heading = None
+    if heading_deg is not None and math.isfinite(heading_deg):
+        heading = math.radians(heading_deg - georef.rotation)
+    try:
+        route = plan_route(field, dry, vehicle=vehicle, heading=heading, params=route_params)
+    except PlannerError as exc:
+        raise MissionError(str(exc)) from None
+    return mission_of_route(route, georef, settings, speed=vehicle.speed, pump_l_per_s=0.0)
 
 
 def mission_of_route(

@@ -6,7 +6,7 @@ from enum import StrEnum
 from pydantic import Field
 
 from app.rover.builder import BuiltMission
-from app.schemas.common import LatLon, Read
+from app.schemas.common import Cell, LatLon, Read, Strict
 
 
 class MissionState(StrEnum):
@@ -36,9 +36,11 @@ class MissionStop(Read):
 
 
 class MissionRead(Read):
+    """A mission: a plan's round, or a transit (``plan_id`` null, ``round`` 0)."""
+
     id: int
     field_id: int
-    plan_id: int
+    plan_id: int | None
     round: int
     state: MissionState
     count: int = Field(description="mission items on the vehicle")
@@ -92,3 +94,10 @@ class MissionPreview(Read):
             incursion_m=f["incursion_m"],
             route=route,
         )
+
+
+class TransitCreate(Strict):
+    """Drive the rover to ``to`` (a drivable cell of the field), pump off, on the shortest
+    way it can drive from where it stands."""
+
+    to: Cell

@@ -15,7 +15,7 @@ from sqlalchemy.orm import Session, sessionmaker
 
 from app.config import Settings
 from app.db import session_scope
-from app.errors import RoverUnavailable
+from app.errors import Conflict, RoverUnavailable
 from app.models import Mission
 from app.models.mission import RUNNING, UPLOADED
 from app.rover import exports
@@ -142,6 +142,56 @@ async def upload(
                 built=built,
                 url=link.url,
                 seconds=report.seconds,
+            )
+            return mission, missions.active_of(session=s, mission=mission)
+
+    mission, active = await in_thread(record)
+    link.load(active)
+    return mission, built
+
+
+async def transit(
+    *,
+    factory: Factory,
+    settings: Settings,
+    link: RoverLink | None,
+    field_id: int,
+    to: tuple[int, int],
+    cpu: CpuPool | None = None,
+) -> tuple[Mission, BuiltMission]:
+    """Upload a transit: from where the rover stands to cell ``to``, pump off (start it
+    as any mission). For a rover parked away from where the next cruise starts."""
+    link = require_link(link)
+    rover = link.snapshot()
+    if rover.get("recording"):
+        raise Conflict("a mission is running: stop it first")
+
+    def make() -> BuiltMission:
+        with factory() as s:
+            return missions.build_transit(
+                session=s,
+                settings=settings,
+                field_id=field_id,
+                rover=rover,
+                to=to,
+                vehicle=link.vehicle,
+                run=cpu.run if cpu is not None else None,
+            )
+
+    built = await in_thread(make)
+    built = built.starting_at(rover["lat"], rover["lon"])
+    report = await link.call(link.upload(built.parts[0]))
+
+    def record() -> tuple[Mission, ActiveMission]:
+        with session_scope(factory) as s:
+            mission = missions.record_upload(
+                session=s,
+                plan=None,
+                number=0,
+                built=built,
+                url=link.url,
+                seconds=report.seconds,
+                field_id=field_id,
             )
             return mission, missions.active_of(session=s, mission=mission)
 

@@ -17,7 +17,14 @@ from app.db import get_or_404, utcnow
 from app.errors import Conflict, InvalidInput
 from app.models import Cruise, Mission, MissionSample, Plan, Reading
 from app.models.mission import ENDED, RUNNING, UPLOADED
-from app.rover.builder import BuiltMission, MissionError, MissionSettings, Stop, build_mission
+from app.rover.builder import (
+    BuiltMission,
+    MissionError,
+    MissionSettings,
+    Stop,
+    build_mission,
+    transit_mission,
+)
 from app.rover.guard import KeepOut
 from app.rover.protocol import NAV_WAYPOINT, MissionItemSpec, checksum, distance_m
 from app.rover.state import ActiveMission, Sample
@@ -26,6 +33,7 @@ from app.services.fields import georef_of, grid_of
 from app.services.paging import Window, page
 from planner import FieldGrid, GeoReference, irrigated_mask
 from planner.clearance import beyond_edge, clearance_at, clearance_map
+from planner.optimal import require_reachable, shortest_path
 from planner.vehicle import Vehicle
 
 ROVER_SENSOR = "rover"
@@ -113,6 +121,77 @@ def _build(
     )
 
 
+def build_transit(
+    *,
+    session: Session,
+    settings: Settings,
+    field_id: int,
+    rover: dict[str, Any],
+    to: tuple[int, int],
+    vehicle: Vehicle | None,
+    run: Callable[..., Any] | None = None,
+) -> BuiltMission:
+    """The transit mission from the rover's cell to ``to`` (`app.rover.builder`)."""
+    field = fields.get(session=session, field_id=field_id)
+    grid, georef = grid_of(field), georef_of(field)
+    if rover.get("lat") is None or rover.get("lon") is None:
+        raise Conflict("the rover reports no position: it cannot be sent anywhere")
+    row, col = georef.latlon_to_grid(np.array([rover["lat"]]), np.array([rover["lon"]]))
+    here = (int(np.floor(row[0])), int(np.floor(col[0])))
+    inside = 0 <= here[0] < grid.shape[0] and 0 <= here[1] < grid.shape[1]
+    if not inside or not grid.traversable[here]:
+        raise Conflict(
+            f"the rover stands at {here}, off the field's drivable ground: drive it onto "
+            "the field by hand"
+        )
+    target = grid.check_cell(to, "to")
+    if target == here:
+        raise Conflict(f"the rover already stands on {target}")
+    require_reachable(grid, here, target)
+    _, path = shortest_path(grid, here, target)
+    base = vehicle or Vehicle()
+    args = (
+        field.terrain,
+        field.cell_size,
+        (field.lat, field.lon, field.cell_size, field.rotation),
+        path,
+        mission_settings(settings),
+        replace(base, speed=settings.rover_speed_m_s),
+        rover.get("heading") if rover.get("connected") else None,
+        settings.rover_edge_m,
+    )
+    try:
+        built: BuiltMission = (run or _call)(_build_transit, *args)
+    except MissionError as exc:
+        raise InvalidInput(f"the way from {here} to {target}: {exc}") from None
+    return built
+
+
+def _build_transit(
+    terrain: str,
+    cell_size: float,
+    georef: tuple[float, float, float, float],
+    path: NDArray[np.int64],
+    settings: MissionSettings,
+    vehicle: Vehicle,
+    heading_deg: float | None,
+    edge_m: float,
+) -> BuiltMission:
+    """`transit_mission` from plain data (it runs in a worker process)."""
+    from planner import GeoReference, parse_text
+    from planner.route import RouteParams
+
+    return transit_mission(
+        parse_text(terrain, cell_size=cell_size),
+        GeoReference(*georef),
+        path,
+        settings,
+        vehicle=vehicle,
+        heading_deg=heading_deg,
+        route_params=RouteParams(edge_m=edge_m),
+    )
+
+
 def check_start(built: BuiltMission, rover: dict[str, Any], limit_m: float) -> None:
     """The route must begin where the rover stands."""
     if rover.get("lat") is None:
@@ -129,16 +208,19 @@ def check_start(built: BuiltMission, rover: dict[str, Any], limit_m: float) -> N
 def record_upload(
     *,
     session: Session,
-    plan: Plan,
+    plan: Plan | None,
     number: int,
     built: BuiltMission,
     url: str,
     seconds: float,
+    field_id: int | None = None,
 ) -> Mission:
+    """The uploaded mission of a plan's round ``number``, or a transit (no plan, round 0,
+    on ``field_id``)."""
     items = built.items
     mission = Mission(
-        field_id=plan.field_id,
-        plan_id=plan.id,
+        field_id=plan.field_id if plan is not None else field_id,
+        plan_id=plan.id if plan is not None else None,
         round=number,
         state=UPLOADED,
         items=[it.as_dict() for it in items],
@@ -299,7 +381,7 @@ def store_cruise(
     mission = session.get(Mission, mission_id)
     if mission is None or mission.state in ENDED:
         return None
-    plan = session.get(Plan, mission.plan_id)
+    plan = session.get(Plan, mission.plan_id) if mission.plan_id is not None else None
     field = fields.get(session=session, field_id=mission.field_id)
     grid, georef = fields.grid_of(field), fields.georef_of(field)
     params = plan.params if plan else {}

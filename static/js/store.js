@@ -20,7 +20,8 @@ export function ask(kind) {
 
 /**
  * Page events, so panels need not import each other: "field" (a field was selected),
- * "plan-finished" (a plan's job ended: its id), "cruise" (a cruise was recorded).
+ * "plan-finished" (a plan's job ended: its id), "cruise" (a cruise was recorded),
+ * "round" (another plan or round is shown).
  * `emit` resolves when every listener has.
  */
 const listeners = {};

@@ -11,7 +11,7 @@ import pytest
 from planner import GeoReference
 from tests.data import FARM, FARM_TARGET
 
-from .conftest import START, TOKEN, shot
+from .conftest import FIELD_LAT, FIELD_LON, START, TOKEN, shot
 
 pytestmark = pytest.mark.slow
 
@@ -360,3 +360,39 @@ def test_a_season_from_the_results_panel(page: Any, stack: dict[str, Any], tmp_p
     page.click("#season-panel summary")
     page.wait_for_function("document.querySelectorAll('#season-totals tr').length === 5")
     assert f"Season #{season['id']}" in page.text_content("#season-totals caption")
+
+
+def test_the_rover_panel_drives_the_rover_to_the_round_s_start(
+    page: Any, stack: dict[str, Any], tmp_path: Path
+) -> None:
+    """A round that starts away from where the rover stands: "Drive to the round's
+    start" sends it there (a transit, pump off), and is disabled once it is there."""
+    page.goto("/")
+    upload_field(page, tmp_path, "Transit plot")
+    page.wait_for_function(
+        "document.getElementById('rover-state').textContent.includes('connected (')"
+    )
+    start = (9, 5)  # open ground south of the crop, away from the rover
+    click_cell(page, *start)
+    click_cell(page, *TARGET)
+    page.click("#plan-form summary")
+    page.fill("#plan-form input[name=ants]", "10")
+    page.fill("#plan-form input[name=iterations]", "10")
+    page.click("#plan-form button[type=submit]")
+    page.wait_for_function(
+        "document.getElementById('job-state').textContent.startsWith('done')", timeout=60_000
+    )
+    page.wait_for_function("!document.getElementById('transit-mission').disabled")
+    page.click("#transit-mission")
+    assert "Drive the rover to cell (9,5)" in page.text_content("#confirm-text")
+    page.click("#confirm-ok")
+    page.wait_for_function(
+        "/Mission #\\d+: complete/.test(document.getElementById('mission-state').textContent)",
+        timeout=120_000,
+    )
+    assert page.text_content("#rover-error") == ""
+    page.wait_for_function("document.getElementById('transit-mission').disabled")
+    rover = httpx.get(f"{stack['url']}/api/rover").json()
+    r, c = GeoReference(FIELD_LAT, FIELD_LON, 1.0).latlon_to_grid([rover["lat"]], [rover["lon"]])
+    assert abs(r[0] - 0.5 - start[0]) < 1.5 and abs(c[0] - 0.5 - start[1]) < 1.5
+    assert not page.is_disabled("#upload-mission")  # the round can go up from here

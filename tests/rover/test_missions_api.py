@@ -449,6 +449,47 @@ def test_a_rover_that_stands_still_mid_mission_ends_it_interrupted(tmp_path: Pat
         server.stop()
 
 
+def test_a_rover_parked_at_the_target_is_driven_to_the_next_start(
+    stack: dict[str, Any],
+) -> None:
+    """After a cruise the rover stands at its target, away from where the next cruise
+    starts (on a farm, farther than the 50 m an upload accepts). A transit drives it
+    there, pump off, and is recorded as a cruise without water; then the round uploads
+    setting off where the rover is."""
+    api: httpx.Client = stack["api"]
+    field, _ = planned_round(api)
+    start = (9, 5)  # the open ground south of the crop: room to turn round
+    body = {"start": list(start), "target": list(TARGET), "seed": 1}
+    body["colony"] = {"ants": 30, "iterations": 30}
+    plan = api.post(f"/api/fields/{field['id']}/plans", json=body).json()
+    wait_for(lambda: api.get(f"/api/jobs/{plan['job']['id']}").json()["state"] == "done", 60, "")
+    georef = GeoReference(LAT0, LON0, 1.0)
+    lat, lon = georef.cell_to_latlon(np.array([TARGET[0]]), np.array([TARGET[1]]))
+    parked = (float(lat[0]), float(lon[0]))
+    home = f"{parked[0]},{parked[1]}"
+    with sim_rover(*rover_args(stack["data"], home=home), speedup=4, port=stack["port"]):
+        wait_for(lambda: connected(api, parked), 20, "the rover link")
+        to_water = api.post(f"/api/fields/{field['id']}/transit", json={"to": [0, 0]})
+        assert to_water.status_code == 422 and "(0, 0) is on water" in to_water.text
+        up = api.post(f"/api/fields/{field['id']}/transit", json={"to": list(start)})
+        assert up.status_code == 201, up.text
+        transit = up.json()
+        assert transit["plan_id"] is None and transit["round"] == 0 and transit["litres"] == 0
+        assert api.post(f"/api/missions/{transit['id']}/start").status_code == 200
+        again = api.post(f"/api/fields/{field['id']}/transit", json={"to": list(start)})
+        assert again.status_code == 409 and "a mission is running" in again.text
+        done = wait_for(lambda: ended(api, transit["id"]), 120, "the transit to end")
+        assert done["state"] == "complete", done
+        rover = api.get("/api/rover").json()
+        r, c = georef.latlon_to_grid(np.array([rover["lat"]]), np.array([rover["lon"]]))
+        assert np.hypot(r[0] - 0.5 - start[0], c[0] - 0.5 - start[1]) < 1.5
+        cruise = api.get(f"/api/cruises/{done['cruise_id']}").json()
+        assert cruise["status"] == "complete" and cruise["litres"] == 0
+        assert cruise["irrigated"] == [] and cruise["extra"]["metres"] > 5
+        up = api.post(f"/api/plans/{plan['id']}/rounds/1/mission")
+        assert up.status_code == 201, up.text  # the round sets off where the rover is
+
+
 def test_a_stop_passed_wide_of_is_held_where_the_rover_is(stack: dict[str, Any]) -> None:
     """As PX4's rover did in SITL: coming into a spray stop on a sharp turn, it missed
     the part's last waypoint and drove straight on, spraying, until the guard put it back

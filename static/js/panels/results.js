@@ -2,7 +2,7 @@
 // convergence chart, downloads, and the Bayesian colony beside the classic one.
 import { api, listAll } from "../api.js";
 import { convergenceChart } from "../charts.js";
-import { $, ask, on, state } from "../store.js";
+import { $, ask, emit, on, state } from "../store.js";
 
 let map;
 
@@ -51,6 +51,7 @@ function showRound() {
   const plan = state.plan;
   const results = plan?.results;
   $("upload-mission").disabled = !results || Boolean(state.rover?.recording);
+  emit("round");
   if (!results) {
     $("metrics").textContent = plan ? `Plan #${plan.id} is ${plan.status}.` : "";
     return;

@@ -1,7 +1,7 @@
 // The rover: its state as the server has it (every tab alike), mission upload with a
 // confirmation, start, stop, and the end of a mission with its cruise.
 import { api, say } from "../api.js";
-import { $, emit, state } from "../store.js";
+import { $, emit, on, state } from "../store.js";
 
 let map;
 
@@ -48,6 +48,12 @@ function showRover(s) {
   $("stop-mission").disabled = !running;
   // One mission at a time: the server refuses an upload while one runs.
   $("upload-mission").disabled = running || !state.plan?.results;
+  const start = roundStart();
+  const away = start && s.lat != null && state.field
+    ? Math.hypot(...(({ row, col }) => [row - 0.5 - start[0], col - 0.5 - start[1]])(toGrid(s.lat, s.lon)))
+    : 0;
+  $("transit-mission").disabled = running || !s.connected || away < 1.5;
+  $("transit-mission").title = start ? `to cell ${start}, where round ${state.round} starts` : "";
   if (state.wasRecording && !s.recording && state.mission) awaitEnd(state.mission.id);
   state.wasRecording = s.recording;
 }
@@ -118,6 +124,34 @@ async function uploadMission() {
   }
 }
 
+/** The cell the selected round's route starts on. */
+function roundStart() {
+  const r = state.plan?.results?.[state.round - 1];
+  return r && r.path && r.path.length ? r.path[0] : null;
+}
+
+async function driveToStart() {
+  say($("rover-error"));
+  const to = roundStart();
+  const dialog = $("confirm-upload");
+  $("confirm-text").textContent = `Drive the rover to cell (${to}), where round ${state.round} of plan #${state.plan.id} starts, pump off, the shortest way it can drive?`;
+  dialog.returnValue = "";
+  dialog.showModal();
+  dialog.addEventListener("close", async () => {
+    if (dialog.returnValue !== "ok") return;
+    $("mission-state").textContent = "Uploading the drive to the start...";
+    try {
+      const m = await api(`/fields/${state.field.id}/transit`, { method: "POST", json: { to } });
+      state.mission = await api(`/missions/${m.id}/start`, { method: "POST" });
+      $("mission-state").textContent = `Mission #${m.id} (to the start, ${m.distance_m.toFixed(0)} m, pump off): ${state.mission.state}`;
+      showRover(await api("/rover"));
+    } catch (err) {
+      $("mission-state").textContent = "";
+      say($("rover-error"), err);
+    }
+  }, { once: true });
+}
+
 async function startMission() {
   say($("rover-error"));
   try {
@@ -146,4 +180,6 @@ export function init(mapView) {
   $("upload-mission").addEventListener("click", uploadMission);
   $("start-mission").addEventListener("click", startMission);
   $("stop-mission").addEventListener("click", stopMission);
+  $("transit-mission").addEventListener("click", driveToStart);
+  on("round", () => showRover(state.rover));
 }
