@@ -15,7 +15,7 @@ import { $ } from "./store.js";
 const map = new MapView($("map"), { onHover: readings.showHover, onClick: planning.pickCell });
 window.fieldantMap = map; // for the browser tests: map.cellCenter(r, c)
 
-for (const name of ["drought", "visits", "sensors", "water"]) {
+for (const name of ["drought", "visits", "sensors", "water", "given"]) {
   $(`layer-${name}`).addEventListener("change", (e) => {
     map.show[name] = e.target.checked;
     map.draw();

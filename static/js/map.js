@@ -22,6 +22,7 @@ export const LEGEND = [
   }),
   { name: "route", css: ROUTE_COLOUR },
   { name: "water per cell (deeper: more)", css: "rgb(120,20,200)" },
+  { name: "water given by cruises (deeper: more)", css: "rgb(0,150,140)" },
   { name: "drought (redder: drier)", css: "rgb(240,40,30)" },
   { name: "cruise history", css: "rgb(255,200,0)" },
   { name: "S start, T target", css: "#fff" },
@@ -50,8 +51,8 @@ export class MapView {
     this.onHover = onHover;
     this.onClick = onClick;
     this.field = null;
-    this.layers = { drought: null, visits: null, sensors: [], water: null, routes: [], rover: null };
-    this.show = { drought: false, visits: false, sensors: false, water: true };
+    this.layers = { drought: null, visits: null, sensors: [], water: null, given: null, routes: [], rover: null };
+    this.show = { drought: false, visits: false, sensors: false, water: true, given: false };
     this.marks = { start: null, target: null };
     this.view = { scale: 1, x: 0, y: 0 };
     this._drag = null;
@@ -61,7 +62,7 @@ export class MapView {
 
   setField(field) {
     this.field = field;
-    this.layers = { drought: null, visits: null, sensors: [], water: null, routes: [], rover: null };
+    this.layers = { drought: null, visits: null, sensors: [], water: null, given: null, routes: [], rover: null };
     this.overlays = {};
     this.marks = { start: null, target: null };
     const off = document.createElement("canvas");
@@ -182,12 +183,14 @@ export class MapView {
 
   setLayer(name, values) {
     this.layers[name] = values;
-    const max = name === "water" && values ? Math.max(...values.flat(), 1e-9) : 1;
+    const scaled = name === "water" || name === "given";
+    const max = scaled && values ? Math.max(...values.flat(), 1e-9) : 1;
     const paint = {
       drought: (d) => [Math.round(200 * d + 40), Math.round(90 * (1 - d) + 40), 30, Math.round(255 * (0.25 + 0.45 * d))],
       visits: (n) => [255, 200, 0, Math.round(255 * Math.min(0.25 + 0.2 * n, 0.8))],
       // Not the pond's blue: watered crop must not read as water.
       water: (w) => [120, 20, Math.round(140 + 60 * (w / max)), Math.round(255 * (0.3 + 0.6 * (w / max)))],
+      given: (w) => [0, 150, 140, Math.round(255 * (0.3 + 0.65 * (w / max)))],
     }[name];
     this.overlays = { ...this.overlays, [name]: this.overlay(values, paint) };
     this.draw();
@@ -202,7 +205,7 @@ export class MapView {
     const v = this.view, L = this.layers;
     ctx.imageSmoothingEnabled = false;
     ctx.drawImage(this.terrain, v.x, v.y, this.field.cols * v.scale, this.field.rows * v.scale);
-    for (const name of ["drought", "visits", "water"]) {
+    for (const name of ["drought", "visits", "water", "given"]) {
       const off = this.overlays?.[name];
       if (this.show[name] && off) ctx.drawImage(off, v.x, v.y, this.field.cols * v.scale, this.field.rows * v.scale);
     }

@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+from datetime import datetime, timedelta
 from pathlib import Path
 from typing import Any
 
 import httpx
+import numpy as np
 import pytest
 
 from planner import GeoReference
@@ -28,6 +30,12 @@ CELL_ON_SCREEN = """([r, c]) => {
 PIXEL = """([r, c]) => {
   const m = window.fieldantMap, [x, y] = m.cellCenter(r, c);
   return Array.from(m.ctx.getImageData(Math.round(x), Math.round(y), 1, 1).data.slice(0, 3));
+}"""
+
+PIXEL_BESIDE_CENTRE = """([r, c]) => {
+  const m = window.fieldantMap, [x, y] = m.cellCenter(r, c), s = m.view.scale;
+  const at = [Math.round(x + 0.47 * s), Math.round(y + 0.2 * s)];  // off any route line
+  return Array.from(m.ctx.getImageData(at[0], at[1], 1, 1).data.slice(0, 3));
 }"""
 
 
@@ -396,3 +404,52 @@ def test_the_rover_panel_drives_the_rover_to_the_round_s_start(
     r, c = GeoReference(FIELD_LAT, FIELD_LON, 1.0).latlon_to_grid([rover["lat"]], [rover["lon"]])
     assert abs(r[0] - 0.5 - start[0]) < 1.5 and abs(c[0] - 0.5 - start[1]) < 1.5
     assert not page.is_disabled("#upload-mission")  # the round can go up from here
+
+
+def test_the_water_given_layer_and_its_days(
+    page: Any, stack: dict[str, Any], tmp_path: Path
+) -> None:
+    """The water report on the map: litres the field's cruises gave each cell, over the
+    days chosen; days with no cruise show none."""
+    page.goto("/")
+    upload_field(page, tmp_path, "Water plot")
+    field_id = page.evaluate("document.querySelector('#field-list [aria-current=true]').dataset.id")
+    auth = {"Authorization": f"Bearer {TOKEN}"}
+    body = {"start": list(START), "target": list(TARGET), "colony": {"ants": 10, "iterations": 10}}
+    plan = httpx.post(f"{stack['url']}/api/fields/{field_id}/plans", json=body, headers=auth)
+    job = plan.json()["job"]["id"]
+    for _ in range(600):
+        if httpx.get(f"{stack['url']}/api/jobs/{job}").json()["state"] == "done":
+            break
+        page.wait_for_timeout(100)
+    plan_id = plan.json()["id"]
+    cruise = httpx.post(
+        f"{stack['url']}/api/plans/{plan_id}/rounds/1/simulate", headers=auth
+    ).json()
+    report = httpx.get(f"{stack['url']}/api/fields/{field_id}/water").json()
+    grid = np.array(report["litres_per_cell"])
+    wet = tuple(int(v) for v in np.unravel_index(np.argmax(grid), grid.shape))
+    assert grid[wet] > 0 and cruise["litres"] > 0
+    page.reload()
+    page.click(f"#field-list li[data-id='{field_id}'] button")
+    page.wait_for_function(
+        "document.getElementById('water-report').textContent.includes('L in 1 cruise')"
+    )
+    page.wait_for_selector("#metrics tr")  # the plan's route is drawn
+    page.uncheck("#layer-water")  # the plan's own water layer, for a clean look
+
+    def off_route() -> tuple[int, int, int]:
+        """The cell's colour beside its centre, where no route line passes."""
+        return tuple(page.evaluate(PIXEL_BESIDE_CENTRE, list(wet)))
+
+    before = off_route()
+    page.check("#layer-given")
+    given = off_route()
+    assert given != before and given[1] > given[0]  # teal over the crop's green
+    tomorrow = (datetime.now() + timedelta(days=1)).strftime("%Y-%m-%d")
+    page.fill("#water-range input[name=since]", tomorrow)
+    page.click("#water-range button[type=submit]")
+    page.wait_for_function(
+        "document.getElementById('water-report').textContent === 'No cruise ended in these days.'"
+    )
+    assert off_route() == before

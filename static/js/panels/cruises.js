@@ -19,18 +19,33 @@ async function loadCruises() {
   }
   if (!cruises.length) list.innerHTML = "<li class=muted>No cruise recorded yet.</li>";
   map.setLayer("visits", visits);
-  const water = await api(`/fields/${state.field.id}/water`);
+  await loadWater();
+}
+
+/** The days chosen in the water report's range, as the API's query (local days). */
+function range() {
+  const f = $("water-range").elements, q = new URLSearchParams();
+  if (f.since.value) q.set("since", new Date(`${f.since.value}T00:00`).toISOString());
+  if (f.until.value) q.set("until", new Date(`${f.until.value}T23:59:59.999`).toISOString());
+  return q.toString() ? `?${q}` : "";
+}
+
+async function loadWater() {
+  const wanted = ask("water");
+  const query = range();
+  const water = await api(`/fields/${state.field.id}/water${query}`);
   if (!wanted()) return;
+  map.setLayer("given", water.litres_per_cell);
   const box = $("water-report");
-  box.textContent = cruises.length
-    ? `Water given: ${water.total_litres.toFixed(1)} L in ${water.cruises.length} ` +
-      `cruise${water.cruises.length === 1 ? "" : "s"}, ` +
+  const n = water.cruises.length;
+  box.textContent = n
+    ? `Water given: ${water.total_litres.toFixed(1)} L in ${n} cruise${n === 1 ? "" : "s"}, ` +
       `${(100 * water.water_saved).toFixed(0)} % less than watering every crop cell fully each time; ` +
-      `${water.dry_cells_served} of ${water.dry_cells} dry crop cells reached. `
-    : "";
-  if (cruises.length) {
+      `${water.dry_cells_served} of ${water.dry_cells} dry crop cells reached (the "water given" layer shows where). `
+    : query ? "No cruise ended in these days." : "";
+  if (n) {
     const link = document.createElement("a");
-    link.href = `/api/fields/${state.field.id}/water.csv`;
+    link.href = `/api/fields/${state.field.id}/water.csv${query}`;
     link.textContent = "Download the water report (CSV)";
     box.append(link);
   }
@@ -40,4 +55,8 @@ export function init(mapView) {
   map = mapView;
   on("field", loadCruises);
   on("cruise", loadCruises);
+  $("water-range").addEventListener("submit", (e) => {
+    e.preventDefault();
+    if (state.field) loadWater().catch((err) => { $("water-report").textContent = err.message; });
+  });
 }
