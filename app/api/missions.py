@@ -11,6 +11,7 @@ from app.api.paging import WindowDep, page_body
 from app.deps import SettingsDep, WriteAccess
 from app.models import Mission
 from app.rover import exports
+from app.rover.builder import BuiltMission
 from app.schemas.common import Page
 from app.schemas.mission import MissionPreview, MissionRead, MissionUploaded, TransitCreate
 from app.services import driving, fields, missions
@@ -59,15 +60,8 @@ async def upload_mission(
         number=number,
         cpu=request.app.state.cpu,
     )
-    forecast = built.forecast()
     response.headers["Location"] = f"/api/missions/{mission.id}"
-    return MissionUploaded(
-        **MissionRead.model_validate(mission).model_dump(),
-        distance_m=forecast["metres"],
-        seconds=forecast["seconds"],
-        litres=forecast["litres"],
-        verified=True,
-    )
+    return _uploaded(mission, built)
 
 
 @router.post(
@@ -95,8 +89,13 @@ async def upload_transit(
         to=data.to,
         cpu=request.app.state.cpu,
     )
-    forecast = built.forecast()
     response.headers["Location"] = f"/api/missions/{mission.id}"
+    return _uploaded(mission, built)
+
+
+def _uploaded(mission: Mission, built: BuiltMission) -> MissionUploaded:
+    """The upload's answer: the mission and what the rover will do (the forecast)."""
+    forecast = built.forecast()
     return MissionUploaded(
         **MissionRead.model_validate(mission).model_dump(),
         distance_m=forecast["metres"],

@@ -131,23 +131,7 @@ async def upload(
     missions.check_start(built, rover, settings.max_first_waypoint_m)
     if rover.get("lat") is not None and rover.get("lon") is not None:
         built = built.starting_at(rover["lat"], rover["lon"])
-    report = await link.call(link.upload(built.parts[0]))
-
-    def record() -> tuple[Mission, ActiveMission]:
-        with session_scope(factory) as s:
-            mission = missions.record_upload(
-                session=s,
-                plan=plan,
-                number=number,
-                built=built,
-                url=link.url,
-                seconds=report.seconds,
-            )
-            return mission, missions.active_of(session=s, mission=mission)
-
-    mission, active = await in_thread(record)
-    link.load(active)
-    return mission, built
+    return await _send(factory, link, built, plan=plan, number=number, field_id=plan.field_id)
 
 
 async def transit(
@@ -180,14 +164,27 @@ async def transit(
 
     built = await in_thread(make)
     built = built.starting_at(rover["lat"], rover["lon"])
+    return await _send(factory, link, built, plan=None, number=0, field_id=field_id)
+
+
+async def _send(
+    factory: Factory,
+    link: RoverLink,
+    built: BuiltMission,
+    *,
+    plan: Any,
+    number: int,
+    field_id: int,
+) -> tuple[Mission, BuiltMission]:
+    """Upload the mission's first part, record it and give the link what it needs."""
     report = await link.call(link.upload(built.parts[0]))
 
     def record() -> tuple[Mission, ActiveMission]:
         with session_scope(factory) as s:
             mission = missions.record_upload(
                 session=s,
-                plan=None,
-                number=0,
+                plan=plan,
+                number=number,
                 built=built,
                 url=link.url,
                 seconds=report.seconds,

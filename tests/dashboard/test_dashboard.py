@@ -390,6 +390,7 @@ def test_the_rover_panel_drives_the_rover_to_the_round_s_start(
     page.wait_for_function(
         "document.getElementById('job-state').textContent.startsWith('done')", timeout=60_000
     )
+    page.wait_for_selector("#metrics tr")  # the plan is shown
     page.wait_for_function("!document.getElementById('transit-mission').disabled")
     page.click("#transit-mission")
     assert "Drive the rover to cell (9,5)" in page.text_content("#confirm-text")
@@ -452,4 +453,5 @@ def test_the_water_given_layer_and_its_days(
     page.wait_for_function(
         "document.getElementById('water-report').textContent === 'No cruise ended in these days.'"
     )
-    assert off_route() == before
+    after = off_route()  # the layer is gone (give or take the rover's mark nearby)
+    assert max(abs(a - b) for a, b in zip(after, before, strict=True)) < 10, (after, before)

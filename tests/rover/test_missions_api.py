@@ -12,6 +12,7 @@ import os
 import signal
 import time
 from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -37,8 +38,24 @@ from tests.waiting import wait_for
 pytestmark = pytest.mark.slow
 
 
-def make_server(data: Path, port: int) -> Server:
-    return Server(data, free_port(), FIELDANT_ROVER_URL=f"udpin://127.0.0.1:{port}", **ENV)
+def make_server(data: Path, port: int, **settings: str) -> Server:
+    return Server(
+        data, free_port(), FIELDANT_ROVER_URL=f"udpin://127.0.0.1:{port}", **{**ENV, **settings}
+    )
+
+
+@contextmanager
+def own_server(data: Path, **settings: str) -> Iterator[tuple[Server, int]]:
+    """A server of the test's own with these settings (FIELDANT_* variables), the test
+    farm in ``data`` for the simulator's truth, and the UDP port its rover link listens on."""
+    port = free_udp_port()
+    (data / "farm.txt").write_text("\n".join(FARM) + "\n")
+    server = make_server(data, port, **settings)
+    server.start()
+    try:
+        yield server, port
+    finally:
+        server.stop()
 
 
 @pytest.fixture(scope="module")
@@ -377,18 +394,8 @@ def test_a_wide_pass_whose_way_back_nears_no_go_ground_is_turned_onto_the_leg(
     closer to no-go ground than FIELDANT_ROVER_REJOIN_CLEARANCE_M (here: any way at
     all), the link holds the rover and sends the part on from the next waypoint with a
     turn onto its leg, instead of MISSION_SET_CURRENT."""
-    port = free_udp_port()
-    (tmp_path / "farm.txt").write_text("\n".join(FARM) + "\n")
-    server = Server(
-        tmp_path,
-        free_port(),
-        FIELDANT_ROVER_URL=f"udpin://127.0.0.1:{port}",
-        FIELDANT_ROVER_REJOIN_CLEARANCE_M="100",
-        **ENV,
-    )
-    server.start()
-    rover_log = tmp_path / "rejoin-rover.log"
-    try:
+    with own_server(tmp_path, FIELDANT_ROVER_REJOIN_CLEARANCE_M="100") as (server, port):
+        rover_log = tmp_path / "rejoin-rover.log"
         with (
             server.client() as api,
             sim_rover(
@@ -408,8 +415,6 @@ def test_a_wide_pass_whose_way_back_nears_no_go_ground_is_turned_onto_the_leg(
         # No set-current for the waypoint it turned past; any later plain move-on has one.
         assert rover_log.read_text().count("MISSION_SET_CURRENT") == log.count(": going on")
         assert cruise["extra"]["metres"] < 1.2 * mission["forecast"]["metres"] + 3.0
-    finally:
-        server.stop()
 
 
 def test_a_rover_that_stands_still_mid_mission_ends_it_interrupted(tmp_path: Path) -> None:
@@ -417,17 +422,7 @@ def test_a_rover_that_stands_still_mid_mission_ends_it_interrupted(tmp_path: Pat
     PX4 once was) leaves its mission "active" for ever: after
     FIELDANT_ROVER_STALL_TIMEOUT_S without moving, the link holds and disarms it and ends
     the mission interrupted, saying why; the cruise is recorded up to there."""
-    port = free_udp_port()
-    (tmp_path / "farm.txt").write_text("\n".join(FARM) + "\n")
-    server = Server(
-        tmp_path,
-        free_port(),
-        FIELDANT_ROVER_URL=f"udpin://127.0.0.1:{port}",
-        FIELDANT_ROVER_STALL_TIMEOUT_S="4",
-        **ENV,
-    )
-    server.start()
-    try:
+    with own_server(tmp_path, FIELDANT_ROVER_STALL_TIMEOUT_S="4") as (server, port):
         with (
             server.client() as api,
             sim_rover(*rover_args(tmp_path, "--stall-after", "4"), speedup=4, port=port),
@@ -445,8 +440,6 @@ def test_a_rover_that_stands_still_mid_mission_ends_it_interrupted(tmp_path: Pat
         assert "the rover has not moved for" in done["reason"], done
         assert took < 30  # four seconds after it stuck, not the mission's own length
         assert cruise["status"] == "interrupted" and cruise["extra"]["metres"] > 0
-    finally:
-        server.stop()
 
 
 def test_a_rover_parked_at_the_target_is_driven_to_the_next_start(
@@ -529,20 +522,13 @@ def test_a_rover_running_into_keep_out_ground_is_held_at_once(tmp_path: Path) ->
     field's own ground stops a runaway: the rover is held once it is
     FIELDANT_ROVER_KEEP_OUT_M into water or obstacles, or FIELDANT_ROVER_EDGE_M beyond
     the field's edge."""
-    port = free_udp_port()
-    (tmp_path / "farm.txt").write_text("\n".join(FARM) + "\n")
-    server = Server(
+    with own_server(
         tmp_path,
-        free_port(),
-        FIELDANT_ROVER_URL=f"udpin://127.0.0.1:{port}",
         FIELDANT_ROVER_OFF_ROUTE_M="100",
         FIELDANT_ROVER_KEEP_OUT_M="0.25",
         FIELDANT_ROVER_EDGE_M="0.5",
         FIELDANT_ROVER_REJOIN_CLEARANCE_M="-10",  # the runaway is not turned back first
-        **ENV,
-    )
-    server.start()
-    try:
+    ) as (server, port):
         with (
             server.client() as api,
             sim_rover(*rover_args(tmp_path, "--runaway-after", "3"), speedup=4, port=port),
@@ -564,8 +550,6 @@ def test_a_rover_running_into_keep_out_ground_is_held_at_once(tmp_path: Path) ->
         assert 0.5 < off_field < 1.5  # it got out, and was held within a metre
         assert cruise["extra"]["off_field_m"] == pytest.approx(off_field, abs=0.01)
         assert "m beyond the field's edge, heading for" in server.log.read_text()
-    finally:
-        server.stop()
 
 
 def test_a_rover_coasting_at_a_stop_is_held_where_it_rolled_to(stack: dict[str, Any]) -> None:

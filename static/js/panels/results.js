@@ -29,6 +29,7 @@ async function loadPlans(selectId) {
     for (const id of ["metrics", "convergence", "downloads", "round-select"]) $(id).textContent = "";
     $("metrics").textContent = "No finished plan for this field yet.";
     $("upload-mission").disabled = true;
+    emit("round");
   }
   compare(done);
 }

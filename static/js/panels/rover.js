@@ -133,6 +133,7 @@ function roundStart() {
 async function driveToStart() {
   say($("rover-error"));
   const to = roundStart();
+  if (!to) return; // the plan changed under the click: the button is disabled again
   const dialog = $("confirm-upload");
   $("confirm-text").textContent = `Drive the rover to cell (${to}), where round ${state.round} of plan #${state.plan.id} starts, pump off, the shortest way it can drive?`;
   dialog.returnValue = "";
