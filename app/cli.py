@@ -122,6 +122,12 @@ def build_parser() -> argparse.ArgumentParser:
         default="none",
         help="sim: the simulated rover drives each colony cruise, and its track waters the field",
     )
+    m.add_argument(
+        "--probes",
+        type=_bounded(0, 10_000),
+        default=0,
+        help="fixed probes on crop cells, each read every morning (default 0)",
+    )
     m.add_argument("--start", type=_cell, help="start cell ROW,COL (default: the map's S)")
     m.add_argument("--target", type=_cell, help="target cell ROW,COL (default: the map's T)")
     m.add_argument("--ants", type=_bounded(1, LIMITS.ants), default=100)
@@ -243,6 +249,7 @@ def _simulate(args: argparse.Namespace) -> int:
         seed=args.seed,
         colony=ColonyParams(ants=args.ants, iterations=args.iterations),
         rover=args.rover,
+        probes=args.probes,
     )
     name = field.name or args.map
     print(render(name, runs, as_json=args.json, seed=args.seed))

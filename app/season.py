@@ -82,12 +82,14 @@ def run_season(
     seed: int,
     colony: ColonyParams,
     rover: Literal["none", "sim"] = "none",
+    probes: int = 0,
     callback: Callable[[str, SeasonDay], bool | None] | None = None,
 ) -> dict[str, list[SeasonDay]]:
     """Each algorithm's season on the same truth and weather; with ``rover="sim"`` the
-    colonies' cruises are driven by `SimulatedRover`. ``callback(algorithm, day)``
+    colonies' cruises are driven by `SimulatedRover`; ``probes`` fixed probes on crop
+    cells are read every morning. ``callback(algorithm, day)``
     after each day; False cancels (`planner.PlanCancelled`)."""
-    params = SeasonParams(days=days)
+    params = SeasonParams(days=days, probes=probes)
     plan_params = PlanParams(colony=colony)
     vehicle = Vehicle(speed=plan_params.irrigation.speed) if rover == "sim" else None
     drive = SimulatedRover(field, plan_params, vehicle) if vehicle is not None else None

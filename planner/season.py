@@ -7,7 +7,8 @@ water and keeps crops out of stress. Every day:
    radius; a cell's drought falls by its litres over ``litres_per_m2`` of its area (the
    dose for drought ``E`` brings drought ``E`` to 0), a share ``spread`` of that reaching
    its eight neighbours; the rover's sensor reads the truth of every cell it drives
-   over, with noise, before it waters;
+   over, with noise, before it waters, and so does each fixed probe (``probes``) that
+   morning;
 2. on a rain day (chance ``rain_chance``) every cell's drought falls by a uniform draw
    from ``rain``;
 3. evapotranspiration dries every crop cell by ``et_per_day``, less near water (at the
@@ -56,6 +57,8 @@ class SeasonParams:
     spread: float = 0.1
     stress: float = 0.7
     sensor_noise: float = 0.03
+    #: fixed probes on crop cells (drawn from the seed), each read every morning
+    probes: int = 0
 
     def __post_init__(self) -> None:
         if (
@@ -64,10 +67,14 @@ class SeasonParams:
             or not 1 <= self.days <= 365
         ):
             raise ParameterError(f"days must be a whole number from 1 to 365, got {self.days!r}")
+        if isinstance(self.probes, bool) or not isinstance(self.probes, int) or self.probes < 0:
+            raise ParameterError(f"probes must be a whole number, 0 or more, got {self.probes!r}")
         for f in fields(self):
             value = getattr(self, f.name)
             values = value if isinstance(value, tuple) else (value,)
-            if f.name != "days" and not all(math.isfinite(v) and 0 <= v <= 1 for v in values):
+            if f.name not in ("days", "probes") and not all(
+                math.isfinite(v) and 0 <= v <= 1 for v in values
+            ):
                 raise ParameterError(f"{f.name} must be in [0, 1], got {value!r}")
         if self.rain[0] > self.rain[1]:
             raise ParameterError(f"rain must be (least, most), got {self.rain!r}")
@@ -181,6 +188,9 @@ def simulate_season(
     swath = 2 * pp.spray_radius + 1
     state = FieldState.empty(field.shape)
     age = np.full(field.shape, np.nan)
+    crop_at = np.argwhere(crop)
+    picked = np.random.default_rng([seed, 3]).permutation(len(crop_at))[: p.probes]
+    probes = crop_at[np.sort(picked)]
     days: list[SeasonDay] = []
     for day in range(1, p.days + 1):
         rain = bool(weather.random() < p.rain_chance)
@@ -222,8 +232,9 @@ def simulate_season(
                 watered = (volume > 0) & crop
                 litres, metres, refills = float(volume.sum()), driven.metres, driven.refills
             readings = np.full(field.shape, np.nan)
-            sensed = truth[path[:, 0], path[:, 1]] + noise.normal(0, p.sensor_noise, len(path))
-            readings[path[:, 0], path[:, 1]] = np.clip(sensed, 0.0, 1.0)
+            read = np.vstack([probes, path])  # this morning's probes, then the rover's sensor
+            sensed = truth[read[:, 0], read[:, 1]] + noise.normal(0, p.sensor_noise, len(read))
+            readings[read[:, 0], read[:, 1]] = np.clip(sensed, 0.0, 1.0)
             truth = _wet(truth, volume, per_cell, p.spread)
             state = after_cruise(field, state, watered, readings, pp)
             age = np.where(np.isfinite(readings), 0.0, age)

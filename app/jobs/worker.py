@@ -193,6 +193,7 @@ def _run_season(
         seed=int(request["seed"]),
         colony=ColonyParams(**request["colony"]),
         rover=request.get("rover", "none"),
+        probes=int(request.get("probes", 0)),
         callback=day_done,
     )
     runs = {algorithm: [asdict(d) for d in days_of] for algorithm, days_of in series.items()}

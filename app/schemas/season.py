@@ -32,6 +32,9 @@ class SeasonCreate(Strict):
         Field(ge=0, le=LIMITS.seed, description="null or absent: a random one, reported"),
     ] = None
     colony: ColonySettings = ColonySettings()
+    probes: Annotated[
+        int, Number, Field(ge=0, le=10_000, description="fixed probes on crop cells, read daily")
+    ] = 0
     rover: Literal["none", "sim"] = Field(
         default="none",
         description="'none': the colonies' cruises water as planned; 'sim': each is driven by "
@@ -85,6 +88,7 @@ class SeasonRead(Read):
     days: int
     algorithms: list[SeasonAlgorithmName]
     seed: int
+    probes: int
     rover: Literal["none", "sim"]
     job: JobRead | None
     runs: list[SeasonRun] | None

@@ -80,6 +80,7 @@ def read(*, session: Session, season: Season) -> dict[str, Any]:
         "days": request["days"],
         "algorithms": request["algorithms"],
         "seed": request["seed"],
+        "probes": request.get("probes", 0),
         "rover": request.get("rover", "none"),
         "job": job,
         "runs": runs,

@@ -113,6 +113,18 @@ def test_a_season_of_a_field_that_does_not_exist_is_a_404(client: TestClient) ->
     assert client.get("/api/seasons/999").status_code == 404
 
 
+def test_fixed_probes_reach_the_simulation(client: TestClient) -> None:
+    f = make_field(client)
+    runs = []
+    for probes in (0, 30):
+        body = {**SEASON, "days": 3, "algorithms": ["bayes"], "probes": probes}
+        season = client.post(f"/api/fields/{f['id']}/seasons", json=body).json()
+        assert season["probes"] == probes
+        assert wait_job(client, season["job"]["id"])["state"] == "done"
+        runs.append(client.get(f"/api/seasons/{season['id']}").json()["runs"][0]["days"])
+    assert [d["litres"] for d in runs[0]] != [d["litres"] for d in runs[1]]
+
+
 def test_a_season_driven_by_the_simulated_rover(client: TestClient) -> None:
     f = make_field(client)
     body = {**SEASON, "days": 2, "algorithms": ["bayes"], "rover": "sim"}

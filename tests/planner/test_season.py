@@ -99,3 +99,14 @@ def test_a_drive_decides_the_water_and_the_readings() -> None:
     assert [d.stressed for d in stalled] == [d.stressed for d in none]
     assert all(d.litres == 0 and d.metres == 12.5 and d.coverage == 0 for d in stalled)
     assert sum(d.litres for d in season("bayes", days=4)) > 0  # planned, it waters
+
+
+def test_fixed_probes_are_read_every_morning_and_change_the_doses() -> None:
+    """Probes on crop cells give the colony readings the rover's route never makes; with
+    none, a season is as before (same noise, same days)."""
+    with pytest.raises(ParameterError, match="probes"):
+        SeasonParams(probes=-1)
+    plain, probed = season("bayes", days=4), season("bayes", days=4, probes=40)
+    assert plain == season("bayes", days=4, probes=0)
+    assert [d.litres for d in probed] != [d.litres for d in plain]
+    assert [d.rain for d in probed] == [d.rain for d in plain]  # the same weather
