@@ -737,6 +737,16 @@ class RoverLink:
         async with self._lock:
             await self._vehicle()
             await self._home()
+            # Just after a mission's end (the link disarmed it) telemetry may still say
+            # armed in MISSION mode for a moment: an upload right then was refused.
+            deadline = time.monotonic() + 3.0
+            while (
+                self.recording is None
+                and self._get("armed")
+                and self._get("mode") == "MISSION"
+                and time.monotonic() < deadline
+            ):
+                await asyncio.sleep(0.1)
             if self.recording is not None or (
                 self._get("armed") and self._get("mode") == "MISSION"
             ):
