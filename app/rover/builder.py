@@ -180,15 +180,27 @@ def build_mission(
     MissionError
         When the route cannot be driven or the mission would not fit the vehicle.
     """
-    water = irrigation_of(result)
+    route = _routed(field, georef, irrigation_of(result), vehicle, heading_deg, route_params)
+    return mission_of_route(route, georef, settings, speed=vehicle.speed, pump_l_per_s=pump_l_per_s)
+
+
+def _routed(
+    field: FieldGrid,
+    georef: GeoReference,
+    water: IrrigationPlan,
+    vehicle: Vehicle,
+    heading_deg: float | None,
+    route_params: RouteParams | None,
+) -> Route:
+    """The route the vehicle drives for ``water``, from a rover facing ``heading_deg``
+    (degrees from north; the field may be rotated)."""
     heading = None
     if heading_deg is not None and math.isfinite(heading_deg):
         heading = math.radians(heading_deg - georef.rotation)
     try:
-        route = plan_route(field, water, vehicle=vehicle, heading=heading, params=route_params)
+        return plan_route(field, water, vehicle=vehicle, heading=heading, params=route_params)
     except PlannerError as exc:
         raise MissionError(str(exc)) from None
-    return mission_of_route(route, georef, settings, speed=vehicle.speed, pump_l_per_s=pump_l_per_s)
 
 
 def transit_mission(
@@ -210,13 +222,7 @@ def transit_mission(
         When the route cannot be driven or the mission would not fit the vehicle.
     """
     dry = irrigation_plan(field, path, np.zeros(field.shape), spray_radius=0)
-    heading = None
-    if heading_deg is not None and math.isfinite(heading_deg):
-        heading = math.radians(heading_deg - georef.rotation)
-    try:
-        route = plan_route(field, dry, vehicle=vehicle, heading=heading, params=route_params)
-    except PlannerError as exc:
-        raise MissionError(str(exc)) from None
+    route = _routed(field, georef, dry, vehicle, heading_deg, route_params)
     return mission_of_route(route, georef, settings, speed=vehicle.speed, pump_l_per_s=0.0)
 
 

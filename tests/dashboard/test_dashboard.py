@@ -365,6 +365,9 @@ def test_a_season_from_the_results_panel(page: Any, stack: dict[str, Any], tmp_p
     shot(page, "season")
     page.reload()
     page.click(f"#field-list li[data-id='{field_id}'] button")
+    page.wait_for_function(
+        "document.getElementById('field-title').textContent.startsWith('Season plot')"
+    )
     page.click("#season-panel summary")
     page.wait_for_function("document.querySelectorAll('#season-totals tr').length === 5")
     assert f"Season #{season['id']}" in page.text_content("#season-totals caption")
@@ -431,12 +434,11 @@ def test_the_water_given_layer_and_its_days(
     grid = np.array(report["litres_per_cell"])
     wet = tuple(int(v) for v in np.unravel_index(np.argmax(grid), grid.shape))
     assert grid[wet] > 0 and cruise["litres"] > 0
-    page.reload()
-    page.click(f"#field-list li[data-id='{field_id}'] button")
+    # The page shows this field still: the report's Show reads its water again.
+    page.click("#water-range button[type=submit]")
     page.wait_for_function(
         "document.getElementById('water-report').textContent.includes('L in 1 cruise')"
     )
-    page.wait_for_selector("#metrics tr")  # the plan's route is drawn
     page.uncheck("#layer-water")  # the plan's own water layer, for a clean look
 
     def off_route() -> tuple[int, int, int]:

@@ -188,7 +188,12 @@ def test_px4_drives_a_campaign_that_chooses_its_ends(sitl: dict[str, Any]) -> No
         assert cruise["extra"]["metres"] > 0.8 * forecast["metres"]
         assert cruise["litres"] == pytest.approx(forecast["litres"], rel=0.3, abs=0.5)
     (_, first_end), (second_start, _) = ends
-    assert np.hypot(*np.subtract(second_start, first_end)) < 1.5  # set off where it stopped
+    # Each cruise is planned from the cell the rover stands on when it is planned; PX4's
+    # rover rolls on up to a metre or two after a mission ends (docs/rover.md).
+    for plan_id, (start, _) in zip(campaign["plan_ids"], ends, strict=True):
+        planned_start = api.get(f"/api/plans/{plan_id}").json()["start"]
+        assert np.hypot(*np.subtract(start, np.add(planned_start, 0.5))) < 1.5
+    assert np.hypot(*np.subtract(second_start, first_end)) < 3.0  # no drive in between
     watered = [{tuple(x) for x in c["irrigated"] if grid.crop[tuple(x)]} for c in cruises]
     assert watered[1] - watered[0], "the second cruise reached crop the first did not"
 
