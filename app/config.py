@@ -42,9 +42,10 @@ class Settings(BaseSettings):
     #: the least clearance from no-go ground that PX4's own way back onto a leg may have
     #: after the rover passed a waypoint wide; less, and the link turns it onto the leg
     rover_rejoin_clearance_m: float = Field(default=0.1, ge=-10, le=100)
-    #: how far beyond the map's edge the guard lets the rover go before holding it: the
-    #: edge is no wall (a rover turning back there goes past it, and a farm run held
-    #: 0.7 m past it could not turn back without going deeper); put a fence or a ditch
+    #: headland beyond the map's edge that routes may turn on (keeping 0.75 m inside its
+    #: end); the guard holds the rover 1 m past it (`app.rover.link.EDGE_SLACK_M`). The
+    #: edge is no wall: a rover turning back there goes past it, and a farm run held
+    #: 0.7 m past it could not turn back without going deeper; put a fence or a ditch
     #: on the map as obstacles
     rover_edge_m: float = Field(default=1.5, ge=0, le=100)
     #: seconds a rover may stand still while its mission should drive it before the

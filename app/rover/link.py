@@ -77,6 +77,13 @@ PASSED_M = 0.3
 STOP_PASSED_M = 1.5
 # Metres deeper than where it was held that a recovery may take the rover on its way out.
 ESCAPE_SLACK_M = 0.2
+# Past the field's edge, as much as a turn back takes: held there facing out, a forward-only
+# rover with 1.5 m turns goes that much further before it heads back in.
+EDGE_ESCAPE_M = 1.5
+# Metres beyond the routes' headland (FIELDANT_ROVER_EDGE_M) at which the guard holds: PX4
+# strays up to 0.9 m from the curves routes keep 0.75 m inside that line (a SITL campaign
+# turning out of a corner was held at 1.5 m four times).
+EDGE_SLACK_M = 1.0
 # Metres a rover must move to count as moving (`RoverLink._stalled`): more than a creep.
 MOVED_M = 0.5
 # Turns back onto a leg after a waypoint passed wide, per part (`RoverLink._move_on`); each
@@ -420,7 +427,7 @@ class RoverLink:
         # A part that set off from inside may drive out, not deeper (`_escape_from_here`).
         rec.escape = (min(rec.escape[0], deep), min(rec.escape[1], out))
         deep_ok = max(self.keep_out_m, rec.escape[0] + ESCAPE_SLACK_M)
-        out_ok = max(self.edge_m, rec.escape[1] + ESCAPE_SLACK_M)
+        out_ok = max(self.edge_m + EDGE_SLACK_M, rec.escape[1] + EDGE_ESCAPE_M)
         if off > self.off_route_m or deep > deep_ok or out > out_ok:
             rec.recovering = True
             self._hold_task = self._loop.create_task(self._recover(rec, off, deep, out))

@@ -547,7 +547,7 @@ def test_a_rover_running_into_keep_out_ground_is_held_at_once(tmp_path: Path) ->
 
         # This runaway leaves across the field's edge (water and obstacles: test_guard).
         off_field = float(beyond_edge(grid, r - 0.5, c - 0.5).max())
-        assert 0.5 < off_field < 1.5  # it got out, and was held within a metre
+        assert 1.5 < off_field < 2.5  # past the headland and 1 m more; held within a metre
         assert cruise["extra"]["off_field_m"] == pytest.approx(off_field, abs=0.01)
         assert "m beyond the field's edge, heading for" in server.log.read_text()
 

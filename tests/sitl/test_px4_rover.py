@@ -195,7 +195,12 @@ def test_px4_drives_a_campaign_that_chooses_its_ends(sitl: dict[str, Any]) -> No
         assert np.hypot(*np.subtract(start, np.add(planned_start, 0.5))) < 1.5
     assert np.hypot(*np.subtract(second_start, first_end)) < 3.0  # no drive in between
     watered = [{tuple(x) for x in c["irrigated"] if grid.crop[tuple(x)]} for c in cruises]
-    assert watered[1] - watered[0], "the second cruise reached crop the first did not"
+    left = {tuple(x) for x in np.argwhere(grid.crop).tolist()} - watered[0]
+    if left:  # the second cruise goes for crop the first did not reach
+        assert watered[1] & left, "the second cruise reached none of the crop the first left"
+    else:  # the first reached it all: the second goes for the driest crop
+        target = api.get(f"/api/plans/{campaign['plan_ids'][1]}").json()["target"]
+        assert grid.crop[tuple(target)]
 
 
 def test_px4_refusals_are_reported_in_its_own_words(sitl: dict[str, Any]) -> None:
