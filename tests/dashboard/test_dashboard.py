@@ -360,7 +360,8 @@ def test_a_season_from_the_results_panel(page: Any, stack: dict[str, Any], tmp_p
         assert row[1] == str(run["totals"]["stressed_cell_days"])
         assert row[2] == f"{run['totals']['litres']:.0f}"
     page.wait_for_selector("#season-stressed canvas")
-    page.wait_for_selector("#season-litres canvas")
+    for series in ("litres", "metres", "coverage"):
+        page.wait_for_selector(f"#season-{series} canvas")
     assert "day" in page.text_content("#season-stressed")  # the x axis is labelled
     shot(page, "season")
     page.reload()

@@ -68,6 +68,8 @@ function render(season) {
     `(${season.target}), seed ${season.seed}. A stressed cell-day is a crop cell drier than 0.7 at a day's end.`;
   seasonChart($("season-stressed"), season.runs, "stressed", "Stressed crop cells", NAMES);
   seasonChart($("season-litres"), season.runs, "litres", "Litres", NAMES);
+  seasonChart($("season-metres"), season.runs, "metres", "Metres driven", NAMES);
+  seasonChart($("season-coverage"), season.runs, "coverage", "Share of crop watered", NAMES);
 }
 
 async function showLatest() {
