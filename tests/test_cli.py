@@ -141,10 +141,8 @@ def test_simulate_a_season_against_its_baselines(tmp_path: Path) -> None:
 
 def test_simulate_a_season_driven_by_the_simulated_rover() -> None:
     def totals(rover: str) -> dict[str, float]:
-        done = fieldant(
-            "simulate", "farm", "--days", "2", "--ants", "10", "--iterations", "5",
-            "--algorithm", "bayes", "--rover", rover, "--json",
-        )  # fmt: skip
+        quick = ["--days", "2", "--ants", "10", "--iterations", "5", "--algorithm", "bayes"]
+        done = fieldant("simulate", "farm", *quick, "--rover", rover, "--json")
         assert done.returncode == 0, done.stderr
         return json.loads(done.stdout)["algorithms"]["bayes"]["totals"]
 
