@@ -80,6 +80,26 @@ class KeepOut:
         return np.asarray(r, dtype=np.float64) - 0.5, np.asarray(c, dtype=np.float64) - 0.5
 
 
+@dataclass(frozen=True)
+class _Frame:
+    """Flat-earth metres north and east of ``lat, lon``: parts span tens of metres."""
+
+    lat: float
+    lon: float
+
+    @property
+    def east_per_deg(self) -> float:
+        return _M_PER_DEG * math.cos(math.radians(self.lat))
+
+    def of(self, it: MissionItemSpec) -> tuple[float, float]:
+        """An item's position in the frame."""
+        return ((it.x / 1e7 - self.lat) * _M_PER_DEG, (it.y / 1e7 - self.lon) * self.east_per_deg)
+
+    def latlon(self, ne: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Latitudes and longitudes of ``(k, 2)`` north, east metres."""
+        return self.lat + ne[:, 0] / _M_PER_DEG, self.lon + ne[:, 1] / self.east_per_deg
+
+
 def distance_to_route(lat: float, lon: float, items: list[MissionItemSpec]) -> float:
     """Metres from ``lat, lon`` to the polyline of the items' waypoints (inf without any).
 
@@ -159,13 +179,9 @@ def clearance_onto_next_leg(
         (it for it in reversed(items[: after[0]]) if it.command == DO_CHANGE_SPEED), None
     )
     speed = speed_item.param2 if speed_item is not None and speed_item.param2 > 0 else v.speed
-    east_per_deg = _M_PER_DEG * math.cos(math.radians(lat))
-
-    def local(it: MissionItemSpec) -> tuple[float, float]:
-        return ((it.x / 1e7 - lat) * _M_PER_DEG, (it.y / 1e7 - lon) * east_per_deg)
-
-    start, target = local(items[seq]), local(items[after[0]])
-    beyond = local(items[after[1]]) if len(after) > 1 else None
+    frame = _Frame(lat, lon)
+    start, target = frame.of(items[seq]), frame.of(items[after[0]])
+    beyond = frame.of(items[after[1]]) if len(after) > 1 else None
     radius = acceptance_radius(v, start, target, beyond)
     state = State(0.0, 0.0, math.radians(heading_deg), speed)
     dt = 0.05
@@ -176,8 +192,7 @@ def clearance_onto_next_leg(
         way.append((state.north, state.east))
         if math.hypot(target[0] - state.north, target[1] - state.east) <= radius:
             break
-    ne = np.array(way)
-    return keep_out.least_clearance(lat + ne[:, 0] / _M_PER_DEG, lon + ne[:, 1] / east_per_deg)
+    return keep_out.least_clearance(*frame.latlon(np.array(way)))
 
 
 def rest_of_part(
@@ -231,16 +246,12 @@ def _turn_onto(
     radius: float,
     keep_out: KeepOut | None,
 ) -> list[MissionItemSpec]:
-    east_per_deg = _M_PER_DEG * math.cos(math.radians(lat))
-
-    def local(it: MissionItemSpec) -> tuple[float, float]:
-        return ((it.x / 1e7 - lat) * _M_PER_DEG, (it.y / 1e7 - lon) * east_per_deg)
-
-    goal = local(items[target])
+    frame = _Frame(lat, lon)
+    goal = frame.of(items[target])
     prev = next(
         (items[k] for k in range(target - 1, -1, -1) if items[k].command == NAV_WAYPOINT), None
     )
-    origin = local(prev) if prev is not None else (0.0, 0.0)
+    origin = frame.of(prev) if prev is not None else (0.0, 0.0)
     if math.hypot(goal[0] - origin[0], goal[1] - origin[1]) < 1e-3:
         return []
     leg = math.atan2(goal[1] - origin[1], goal[0] - origin[0])
@@ -251,17 +262,13 @@ def _turn_onto(
             return 0.0
         # PX4 drives between the polygon and the arcs (it cuts corners): check both.
         ne = np.vstack([curve.sample(0.25), _densified(curve.polygon(), 0.25)])
-        return keep_out.deepest(lat + ne[:, 0] / _M_PER_DEG, lon + ne[:, 1] / east_per_deg)
+        return keep_out.deepest(*frame.latlon(ne))
 
     curve = next((c for c in curves if depth(c) == 0.0), None) or min(curves, key=depth)
-    corners = curve.polygon()[1:-1]
+    corner_lat, corner_lon = frame.latlon(curve.polygon()[1:-1])
     return [
-        replace(
-            template,
-            x=round((lat + float(n) / _M_PER_DEG) * 1e7),
-            y=round((lon + float(e) / east_per_deg) * 1e7),
-        )
-        for n, e in corners
+        replace(template, x=round(float(a) * 1e7), y=round(float(b) * 1e7))
+        for a, b in zip(corner_lat, corner_lon, strict=True)
     ]
 
 

@@ -13,7 +13,6 @@ import asyncio
 import logging
 from typing import Any
 
-import numpy as np
 from anyio.to_thread import run_sync as in_thread
 from sqlalchemy import select
 from sqlalchemy.orm import Session, sessionmaker
@@ -239,14 +238,7 @@ class CampaignRunner:
         with self.factory() as s:
             field = fields.get(session=s, field_id=field_id)
             grid, georef = fields.grid_of(field), fields.georef_of(field)
-            row, col = georef.latlon_to_grid(np.array([rover["lat"]]), np.array([rover["lon"]]))
-            start = (int(np.floor(row[0])), int(np.floor(col[0])))
-            inside = 0 <= start[0] < grid.shape[0] and 0 <= start[1] < grid.shape[1]
-            if not inside or not grid.traversable[start]:
-                raise Conflict(
-                    f"the rover stands on cell {start}, not on the field's drivable ground: "
-                    "drive it onto the field first"
-                )
+            start = fields.rover_cell(grid, georef, rover["lat"], rover["lon"])
             state = history.field_state(session=s, field=field, grid=grid, params=PlanParams())
             target, why = choose_target(grid, state, start)
         log.info("campaign cruise from the rover's cell %s to %s (%s crop)", start, target, why)

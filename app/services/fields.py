@@ -150,3 +150,17 @@ def counts(field: Field) -> dict[str, int]:
     grid = grid_of(field)
     totals = np.bincount(grid.terrain.ravel(), minlength=len(TERRAIN_NAMES))
     return {name: int(n) for name, n in zip(TERRAIN_NAMES, totals, strict=True)}
+
+
+def rover_cell(grid: FieldGrid, georef: GeoReference, lat: float, lon: float) -> tuple[int, int]:
+    """The drivable cell the rover at ``lat, lon`` stands on (a 409 when it stands off
+    the field's drivable ground): where a campaign's cruise or a transit sets off."""
+    row, col = georef.latlon_to_grid(np.array([lat]), np.array([lon]))
+    here = (int(np.floor(row[0])), int(np.floor(col[0])))
+    inside = 0 <= here[0] < grid.shape[0] and 0 <= here[1] < grid.shape[1]
+    if not inside or not grid.traversable[here]:
+        raise Conflict(
+            f"the rover stands on cell {here}, not on the field's drivable ground: drive it "
+            "onto the field first"
+        )
+    return here

@@ -136,14 +136,7 @@ def build_transit(
     grid, georef = grid_of(field), georef_of(field)
     if rover.get("lat") is None or rover.get("lon") is None:
         raise Conflict("the rover reports no position: it cannot be sent anywhere")
-    row, col = georef.latlon_to_grid(np.array([rover["lat"]]), np.array([rover["lon"]]))
-    here = (int(np.floor(row[0])), int(np.floor(col[0])))
-    inside = 0 <= here[0] < grid.shape[0] and 0 <= here[1] < grid.shape[1]
-    if not inside or not grid.traversable[here]:
-        raise Conflict(
-            f"the rover stands at {here}, off the field's drivable ground: drive it onto "
-            "the field by hand"
-        )
+    here = fields.rover_cell(grid, georef, rover["lat"], rover["lon"])
     target = grid.check_cell(to, "to")
     if target == here:
         raise Conflict(f"the rover already stands on {target}")
