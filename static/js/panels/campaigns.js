@@ -6,6 +6,7 @@ import { $, emit, state } from "../store.js";
 import { planRequest } from "./planning.js";
 
 let source = null;
+const ENDED = new Set(["complete", "failed", "cancelled", "interrupted"]);
 
 async function submit(e) {
   e.preventDefault();
@@ -37,6 +38,8 @@ function watch(campaign) {
     bar.max = c.cruises;
     bar.value = c.done;
     label.textContent = describe(c);
+    // A progress event can already carry the final state before "end" arrives.
+    cancel.disabled = ENDED.has(c.state);
     const ours = state.field && state.field.id === c.field_id;
     const planned = c.step && c.step !== "planning" ? c.plan_ids.at(-1) : null;
     if (ours && planned && planned !== shown) {
@@ -49,7 +52,6 @@ function watch(campaign) {
     }
   };
   show(campaign);
-  cancel.disabled = false;
   cancel.onclick = async () => {
     try {
       show(await api(`/campaigns/${campaign.id}/cancel`, { method: "POST" }));
