@@ -7,7 +7,8 @@ The names below are the API: fields and maps (`FieldGrid`, `parse_text`, `load_m
 the terrain codes), where they lie (`GeoReference`), planning (`plan` with `PlanParams`,
 `ColonyParams`, `IrrigationParams`; `PlanResult`, `RoundResult`, `IrrigationPlan`,
 `Convergence`), a field's state between cruises (`FieldState`, `after_cruise`,
-`drought_grid`, `drought_truth`), `irrigated_mask`, `shortest_path`, and the errors.
+`drought_grid`, where its values come from `drought_basis`, `drought_truth`),
+`irrigated_mask`, `shortest_path`, and the errors.
 The rover side has its own public modules: `planner.vehicle` (PX4's Ackermann rover),
 `planner.route` (a round as the rover drives it), `planner.clearance`, `planner.dubins`,
 and `planner.maps` (bundled maps and benchmark families). Everything else (factors,
@@ -23,12 +24,14 @@ its module when you mean to (the benchmark and the tests do).
 
 from planner.colony import ColonyParams, Convergence
 from planner.cruise import (
+    BASIS_NAMES,
     Algorithm,
     FieldState,
     PlanParams,
     PlanResult,
     RoundResult,
     after_cruise,
+    drought_basis,
     drought_grid,
     drought_truth,
     plan,
@@ -63,6 +66,7 @@ from planner.irrigation import IrrigationParams, IrrigationPlan, irrigated_mask
 from planner.optimal import shortest_path
 
 __all__ = [
+    "BASIS_NAMES",
     "CROP",
     "GROUND",
     "OBSTACLE",
@@ -95,6 +99,7 @@ __all__ = [
     "SearchError",
     "TurnError",
     "after_cruise",
+    "drought_basis",
     "drought_estimate",
     "drought_grid",
     "drought_truth",

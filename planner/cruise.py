@@ -118,6 +118,35 @@ class FieldState:
         return np.where(field.traversable, 1.0 - np.minimum(self.visits, 2), 0.0)
 
 
+#: Where a cell's drought index comes from (`drought_basis`).
+BASIS_NONE, BASIS_READING, BASIS_NEARBY, BASIS_UNEXPLORED, BASIS_UNKNOWN = range(5)
+BASIS_NAMES = (
+    "not drivable",
+    "its own reading",
+    "readings nearby",
+    "assumed driest: never explored",
+    "assumed driest: no reading nearby",
+)
+
+
+def _idw(
+    field: FieldGrid, state: FieldState, idw_radius: float
+) -> tuple[NDArray[np.bool_], NDArray[np.bool_], FloatGrid]:
+    """Which cells have a reading, which have one within ``idw_radius``, and the
+    1/d^2-weighted mean of those (1 where none)."""
+    has = np.isfinite(state.measured)
+    reach = int(math.floor(idw_radius))
+    off = np.arange(-reach, reach + 1)
+    d2 = off[:, None] ** 2 + off[None, :] ** 2
+    kernel = np.where((d2 > 0) & (d2 <= idw_radius**2), 1.0 / np.maximum(d2, 1), 0.0)
+    values = np.where(has, state.measured, 0.0)
+    num = ndimage.correlate(values, kernel, mode="constant")
+    den = ndimage.correlate(has.astype(float), kernel, mode="constant")
+    with np.errstate(invalid="ignore", divide="ignore"):
+        idw = np.where(den > 0, num / den, 1.0)
+    return has, den > 0, idw
+
+
 def drought_grid(field: FieldGrid, state: FieldState, idw_radius: float = 5.0) -> FloatGrid:
     """Drought index D of every cell from the readings (docs/PLANNER.md section 2).
 
@@ -138,19 +167,31 @@ def drought_grid(field: FieldGrid, state: FieldState, idw_radius: float = 5.0) -
     ndarray of float, shape ``field.shape``
         D in [0, 1] on traversable cells, 0 elsewhere.
     """
-    has = np.isfinite(state.measured)
-    reach = int(math.floor(idw_radius))
-    off = np.arange(-reach, reach + 1)
-    d2 = off[:, None] ** 2 + off[None, :] ** 2
-    kernel = np.where((d2 > 0) & (d2 <= idw_radius**2), 1.0 / np.maximum(d2, 1), 0.0)
-    values = np.where(has, state.measured, 0.0)
-    num = ndimage.correlate(values, kernel, mode="constant")
-    den = ndimage.correlate(has.astype(float), kernel, mode="constant")
-    with np.errstate(invalid="ignore", divide="ignore"):
-        idw = np.where(den > 0, num / den, 1.0)
+    has, _, idw = _idw(field, state, idw_radius)
     d = np.where(has, state.measured, np.where(state.visits == 0, 1.0, idw))
     result: FloatGrid = np.where(field.traversable, np.clip(d, 0.0, 1.0), 0.0)
     return result
+
+
+def drought_basis(field: FieldGrid, state: FieldState, idw_radius: float = 5.0) -> NDArray[np.int8]:
+    """Where each cell's `drought_grid` value comes from, so a reader can tell a
+    measured value from an assumed one.
+
+    Returns
+    -------
+    ndarray of int8, shape ``field.shape``
+        `BASIS_READING` (its own reading), `BASIS_NEARBY` (readings within
+        ``idw_radius``), `BASIS_UNEXPLORED` (assumed driest: never visited, the
+        maximum-risk rule), `BASIS_UNKNOWN` (assumed driest: visited, no reading near) or
+        `BASIS_NONE` (not traversable).
+    """
+    has, near, _ = _idw(field, state, idw_radius)
+    basis = np.select(
+        [~field.traversable, has, state.visits == 0, near],
+        [BASIS_NONE, BASIS_READING, BASIS_UNEXPLORED, BASIS_NEARBY],
+        BASIS_UNKNOWN,
+    )
+    return basis.astype(np.int8)
 
 
 def drought_truth(field: FieldGrid, seed: int | None = 0, noise: float = 0.08) -> FloatGrid:

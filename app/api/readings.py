@@ -2,7 +2,6 @@ from __future__ import annotations
 
 from typing import Annotated, Any
 
-import numpy as np
 from fastapi import APIRouter, Depends, File, Query, Request, Response, UploadFile, status
 from fastapi.concurrency import run_in_threadpool
 
@@ -116,18 +115,11 @@ def latest_readings(
 def drought(session: SessionDep, field_id: int) -> DroughtGrid:
     """The current drought index of every cell (docs/PLANNER.md section 2)."""
     field = fields.get(session=session, field_id=field_id)
-    d, _, measured = history.drought_map(session=session, field=field)
-    return DroughtGrid(
-        rows=d.shape[0],
-        cols=d.shape[1],
-        drought=np.round(d, 4).tolist(),
-        measured_cells=measured,
-        readings=readings.count(session=session, field_id=field_id),
-    )
+    return history.drought_report(session=session, field=field)
 
 
 @router.get("/drought.png", response_class=Response, responses=PNG)
 def drought_png(session: SessionDep, field_id: int) -> Response:
     field = fields.get(session=session, field_id=field_id)
-    d, grid, _ = history.drought_map(session=session, field=field)
+    d, grid = history.drought_map(session=session, field=field)
     return Response(render.drought_png(d, grid.traversable), media_type="image/png")

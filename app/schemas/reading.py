@@ -63,8 +63,16 @@ class ReadingsStored(Read):
 
 
 class DroughtGrid(Read):
+    """The drought index the ants steer by, where each value comes from, and the best
+    estimate the dose is computed from (docs/PLANNER.md section 2)."""
+
     rows: int
     cols: int
-    drought: list[list[float]]
+    drought: list[list[float]] = Field(description="the index the route choice uses")
+    basis: list[list[int]] = Field(description="index into basis_names, per cell")
+    basis_names: list[str]
+    estimate: list[list[float]] = Field(
+        description="best estimate of each cell's drought (the dose's mean), 0 off crop"
+    )
     measured_cells: int
     readings: int

@@ -10,9 +10,19 @@ from sqlalchemy import select
 from sqlalchemy.orm import Session
 
 from app.models import Cruise, Field
+from app.schemas.reading import DroughtGrid
 from app.services.fields import grid_of
-from app.services.readings import latest_grids
-from planner import FieldGrid, FieldState, PlanParams, after_cruise, drought_grid
+from app.services.readings import count, latest_grids
+from planner import (
+    BASIS_NAMES,
+    EstimateParams,
+    FieldGrid,
+    FieldState,
+    PlanParams,
+    after_cruise,
+    drought_basis,
+    drought_grid,
+)
 
 
 def field_state(
@@ -34,11 +44,29 @@ def field_state(
     return replace(state, measured=measured, measured_age_days=age_days)
 
 
-def drought_map(*, session: Session, field: Field) -> tuple[NDArray[np.float64], FieldGrid, int]:
-    """The field's drought index now (docs/PLANNER.md section 2), its grid, and how many
-    cells have a reading of their own."""
+def drought_map(*, session: Session, field: Field) -> tuple[NDArray[np.float64], FieldGrid]:
+    """The field's drought index now (docs/PLANNER.md section 2) and its grid."""
     grid = grid_of(field)
     params = PlanParams()
     state = field_state(session=session, field=field, grid=grid, params=params)
+    return drought_grid(grid, state, params.idw_radius), grid
+
+
+def drought_report(*, session: Session, field: Field) -> DroughtGrid:
+    """The drought index, where each value comes from (a reading, readings nearby, or
+    assumed by the maximum-risk rule), and the best estimate the dose uses."""
+    grid = grid_of(field)
+    params = PlanParams()
+    state = field_state(session=session, field=field, grid=grid, params=params)
+    estimate = state.estimate(grid, EstimateParams(dry_rate_per_day=field.dry_rate_per_day))
     drought = drought_grid(grid, state, params.idw_radius)
-    return drought, grid, int(np.isfinite(state.measured).sum())
+    return DroughtGrid(
+        rows=grid.shape[0],
+        cols=grid.shape[1],
+        drought=np.round(drought, 4).tolist(),
+        basis=drought_basis(grid, state, params.idw_radius).tolist(),
+        basis_names=list(BASIS_NAMES),
+        estimate=np.round(np.where(grid.traversable, estimate.mean, 0.0), 3).tolist(),
+        measured_cells=int(np.isfinite(state.measured).sum()),
+        readings=count(session=session, field_id=field.id),
+    )

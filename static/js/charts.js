@@ -7,21 +7,30 @@ function place(element, options, data) {
   charts.get(element)?.destroy();
   element.textContent = "";
   const width = Math.max(element.clientWidth || 320, 240);
-  const chart = new uPlot({ width, height: 180, ...options }, data, element);
+  // A legend that names its series before any hover (uPlot's live legend shows "--").
+  const chart = new uPlot({ width, height: 180, legend: { live: false }, ...options }, data, element);
   charts.set(element, chart);
   return chart;
 }
 
-/** Best-so-far and mean path length per iteration (the paper's Fig. 4). */
+/**
+ * Best-so-far and mean path length per iteration (the paper's Fig. 4). Each has its own
+ * axis: the ants' mean starts far above the best, and one range would flatten the best.
+ */
 export function convergenceChart(element, curve) {
   const x = curve.map((p) => p.iteration);
   const best = curve.map((p) => p.best);
   const mean = curve.map((p) => p.mean);
   return place(element, {
-    title: "Convergence (path length, cells)",
-    scales: { x: { time: false } },
-    series: [{ label: "iteration" }, { label: "best", stroke: "#d6139b", width: 2 },
-             { label: "mean", stroke: "#1f7a46" }],
+    title: "Convergence (route length, cells)",
+    scales: { x: { time: false }, best: { auto: true }, mean: { auto: true } },
+    axes: [
+      { label: "iteration" },
+      { scale: "best", label: "best route so far", stroke: "#d6139b" },
+      { scale: "mean", label: "mean of the ants", side: 1, stroke: "#1f7a46", grid: { show: false } },
+    ],
+    series: [{ label: "iteration" }, { label: "best so far", scale: "best", stroke: "#d6139b", width: 2 },
+             { label: "mean of the ants", scale: "mean", stroke: "#1f7a46" }],
   }, [x, best, mean]);
 }
 
@@ -39,6 +48,7 @@ export function sensorChart(element, readings) {
   return place(element, {
     title: "Drought index per sensor",
     scales: { y: { range: [0, 1] } },
+    axes: [{ label: "time (local)" }, { label: "drought (0 wet, 1 dry)" }],
     series: [{}, ...sensors.map((s, k) => ({ label: s, stroke: colours[k], spanGaps: true }))],
   }, [times, ...columns]);
 }

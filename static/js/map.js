@@ -25,9 +25,23 @@ export const LEGEND = [
   { name: "water given by cruises (deeper: more)", css: "rgb(0,150,140)" },
   { name: "drought (redder: drier)", css: "rgb(240,40,30)" },
   { name: "cruise history", css: "rgb(255,200,0)" },
+  { name: "drive with refill trips (dashed), R refill stop", css: "repeating-linear-gradient(90deg,#111 0 4px,#fff 4px 7px)" },
   { name: "S start, T target", css: "#fff" },
   { name: "rover", css: "#111" },
 ];
+/**
+ * Where a latitude/longitude lies on the grid, in cells from the north-west corner (cell
+ * (r, c) spans r..r+1, c..c+1): the server's geo-reference, linear about the field's
+ * centre (FieldDetail.locator).
+ */
+export function gridOf(locator, lat, lon) {
+  const l = locator, dlat = lat - l.lat0, dlon = lon - l.lon0;
+  return {
+    row: l.row0 + l.drow_dlat * dlat + l.drow_dlon * dlon,
+    col: l.col0 + l.dcol_dlat * dlat + l.dcol_dlon * dlon,
+  };
+}
+
 const ROUTE_COLOURS = [ROUTE_COLOUR, "#ff8c00", "#6a0dad", "#008b8b", "#8b4513"];
 
 /** Paint a text grid into an ImageData of one pixel a cell. */
@@ -51,7 +65,7 @@ export class MapView {
     this.onHover = onHover;
     this.onClick = onClick;
     this.field = null;
-    this.layers = { drought: null, visits: null, sensors: [], water: null, given: null, routes: [], rover: null };
+    this.layers = { drought: null, visits: null, sensors: [], water: null, given: null, routes: [], drive: null, rover: null };
     this.show = { drought: false, visits: false, sensors: false, water: true, given: false };
     this.marks = { start: null, target: null };
     this.view = { scale: 1, x: 0, y: 0 };
@@ -62,7 +76,7 @@ export class MapView {
 
   setField(field) {
     this.field = field;
-    this.layers = { drought: null, visits: null, sensors: [], water: null, given: null, routes: [], rover: null };
+    this.layers = { drought: null, visits: null, sensors: [], water: null, given: null, routes: [], drive: null, rover: null };
     this.overlays = {};
     this.marks = { start: null, target: null };
     const off = document.createElement("canvas");
@@ -217,6 +231,8 @@ export class MapView {
       for (let c = 0; c <= this.field.cols; c++) { ctx.moveTo(v.x + c * v.scale, v.y); ctx.lineTo(v.x + c * v.scale, v.y + this.field.rows * v.scale); }
       ctx.stroke();
     }
+    // Under the routes: where the drive leaves the route (refill trips, turns) shows.
+    if (L.drive) this._drawDrive(L.drive);
     // Every round's route; the selected one (first in the list) last, on top and thickest.
     [...L.routes].reverse().forEach((route, j) => {
       const k = L.routes.length - 1 - j;
@@ -253,18 +269,58 @@ export class MapView {
       ctx.textBaseline = "middle";
       ctx.fillText(letter, x, y + radius * 0.05);
     }
-    if (L.rover) {
-      const [x, y] = this.cellCenter(L.rover.row - 0.5, L.rover.col - 0.5);
-      const size = Math.max(7, v.scale * 0.6), h = (L.rover.heading || 0) * Math.PI / 180;
-      ctx.save();
-      ctx.translate(x, y);
-      ctx.rotate(h);
-      ctx.fillStyle = "#111";
-      ctx.strokeStyle = "#ffeb3b";
-      ctx.lineWidth = 2;
-      ctx.beginPath(); ctx.moveTo(0, -size); ctx.lineTo(size * 0.7, size); ctx.lineTo(-size * 0.7, size); ctx.closePath();
-      ctx.fill(); ctx.stroke();
-      ctx.restore();
+    this._drawRover(L.rover);
+  }
+
+  /**
+   * The round as the rover drives it (`drive.track`, grid cells from the corner): the
+   * refill trips off the route included, dashed so the route stays readable under it,
+   * and an R where it stands to refill.
+   */
+  _drawDrive({ track, refills }) {
+    const { ctx } = this, v = this.view;
+    const at = ({ row, col }) => [v.x + col * v.scale, v.y + row * v.scale];
+    ctx.save();
+    ctx.lineJoin = "round";
+    for (const [colour, width, dash] of [["#fff", 3, []], ["#111", 1.5, [6, 4]]]) {
+      ctx.strokeStyle = colour;
+      ctx.lineWidth = Math.max(width, v.scale * width / 16);
+      ctx.setLineDash(dash);
+      ctx.beginPath();
+      track.forEach((p, i) => (i === 0 ? ctx.moveTo(...at(p)) : ctx.lineTo(...at(p))));
+      ctx.stroke();
     }
+    ctx.setLineDash([]);
+    const size = Math.max(12, v.scale * 0.7);
+    ctx.font = `bold ${Math.round(size * 0.75)}px sans-serif`;
+    ctx.textAlign = "center";
+    ctx.textBaseline = "middle";
+    for (const p of refills) {
+      const [x, y] = at(p);
+      ctx.fillStyle = "#fff";
+      ctx.strokeStyle = "#111";
+      ctx.lineWidth = 2;
+      ctx.fillRect(x - size / 2, y - size / 2, size, size);
+      ctx.strokeRect(x - size / 2, y - size / 2, size, size);
+      ctx.fillStyle = "#111";
+      ctx.fillText("R", x, y + 1);
+    }
+    ctx.restore();
+  }
+
+  _drawRover(rover) {
+    if (!rover) return;
+    const { ctx } = this, v = this.view;
+    const [x, y] = this.cellCenter(rover.row - 0.5, rover.col - 0.5);
+    const size = Math.max(7, v.scale * 0.6), h = (rover.heading || 0) * Math.PI / 180;
+    ctx.save();
+    ctx.translate(x, y);
+    ctx.rotate(h);
+    ctx.fillStyle = "#111";
+    ctx.strokeStyle = "#ffeb3b";
+    ctx.lineWidth = 2;
+    ctx.beginPath(); ctx.moveTo(0, -size); ctx.lineTo(size * 0.7, size); ctx.lineTo(-size * 0.7, size); ctx.closePath();
+    ctx.fill(); ctx.stroke();
+    ctx.restore();
   }
 }

@@ -7,6 +7,19 @@ export const state = {
   pickNext: "start", rover: {}, mission: null, wasRecording: false,
 };
 
+/** A time as the page shows every time: "2026-06-01 10:00 UTC", local, with its zone. */
+const TIME = new Intl.DateTimeFormat("en-GB", {
+  year: "numeric", month: "2-digit", day: "2-digit", hour: "2-digit", minute: "2-digit",
+  hourCycle: "h23", timeZoneName: "short",
+});
+export function when(iso) {
+  const p = Object.fromEntries(TIME.formatToParts(new Date(iso)).map((x) => [x.type, x.value]));
+  return `${p.year}-${p.month}-${p.day} ${p.hour}:${p.minute} ${p.timeZoneName}`;
+}
+
+/** The states a job or campaign ends in: a progress event may carry one before "end" does. */
+export const ENDED = new Set(["done", "complete", "failed", "cancelled", "interrupted"]);
+
 /**
  * A ticket for an answer: `const wanted = ask("plans")` before a request, and after it
  * `if (!wanted()) return;`. A newer request of the same kind (another field selected,

@@ -141,6 +141,14 @@ def test_drought_grid_uses_latest_reading_and_maximum_risk(client: TestClient) -
     assert grid[3, 4] == 0.3
     assert grid[3, 6] == 1.0  # unexplored and unmeasured: assumed driest
     assert grid[0, 0] == 0.0  # water holds no soil
+    names = d["basis_names"]
+    assert names[d["basis"][3][4]] == "its own reading"
+    assert names[d["basis"][3][6]] == "assumed driest: never explored"
+    assert names[d["basis"][0][0]] == "not drivable"
+    # The dose's best estimate ages the reading by the field's drying rate: 0.3 in June
+    # plus 0.05 a day for months is bone dry by now; water still holds no soil.
+    estimate = np.array(d["estimate"])
+    assert estimate[3, 4] == 1.0 and estimate[0, 0] == 0.0
     png = client.get(f"/api/fields/{f['id']}/drought.png")
     assert png.status_code == 200
     image = Image.open(io.BytesIO(png.content)).convert("RGB")

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from datetime import datetime, timedelta
 from pathlib import Path
 from typing import Any
@@ -79,7 +80,18 @@ def test_map_to_plan_to_rover_to_recorded_cruise(
     page.wait_for_function(
         "document.getElementById('job-state').textContent.startsWith('done')", timeout=60_000
     )
-    assert "iteration 60 of 60" in page.text_content("#job-state")
+    assert page.text_content("#job-state") == "done: 60 of 60 iterations"
+    # Progress while it runs: the round, the iteration of all rounds, the round's best and
+    # the time left at the pace seen so far (here 30 iterations in 6 s: 0.2 s each).
+    running = page.evaluate(
+        """async () => (await import('/js/panels/planning.js')).progressText(
+             {state: 'running', done: 45, total: 60, best_length: 15.9}, 2,
+             {t: performance.now() - 6000, done: 15})"""
+    )
+    assert running == (
+        "running: round 2 of 2, iteration 45 of 60 in all, this round's best 15.9 cells,"
+        " about 3 s left"
+    )
     page.wait_for_selector("#metrics tr")
     page.wait_for_selector("#convergence canvas")
     field_id = page.evaluate("document.querySelector('#field-list [aria-current=true]').dataset.id")
@@ -88,6 +100,15 @@ def test_map_to_plan_to_rover_to_recorded_cruise(
     assert plan["params"]["estimate"]["dose_quantile"] == 0.9  # watered toward the top
     assert plan["params"]["continuation"] == "none"
     assert "litres on estimated soil" in page.text_content("#metrics")
+    # The headline is what the rover will do, refill trips included, as the upload says.
+    drive = plan["results"][0]["drive"]
+    minutes = max(1, round(drive["seconds"] / 60))
+    headline = f"{drive['metres']:.0f} m, about {minutes} min, {drive['litres']:.1f} litres"
+    assert headline in page.text_content("#metrics")
+    refills = [w for w in drive["waypoints"] if w["kind"] == "stop" and w["hold_flow"] == 0]
+    assert plan["results"][0]["refills"] >= 1 and len(refills) >= 1
+    drawn = page.evaluate("window.fieldantMap.layers.drive")
+    assert len(drawn["refills"]) == len(refills) and len(drawn["track"]) == len(drive["track"])
     path = plan["results"][0]["path"]
     middle = path[len(path) // 2]
     assert pixel(page, *middle) == ROUTE_RGB  # the route is drawn over the map
@@ -108,7 +129,7 @@ def test_map_to_plan_to_rover_to_recorded_cruise(
     page.click("#upload-mission")
     page.wait_for_selector("#confirm-upload[open]")
     text = page.text_content("#confirm-text")
-    assert "waypoints" in text and " m, " in text and "litres" in text
+    assert "waypoints" in text and headline in text
     page.click("#confirm-ok")
     page.wait_for_function(
         "document.getElementById('mission-state').textContent.includes('verified')", timeout=20_000
@@ -277,11 +298,20 @@ def test_readings_layers_and_hover(page: Any, stack: dict[str, Any], tmp_path: P
     assert tinted != plain
     page.check("#layer-sensors")
     assert pixel(page, 1, 3) != tinted
-    # Hover: the cell, its terrain, drought and last reading.
+    # Hover: the cell, its terrain, drought, where that comes from, and its last reading.
     x, y = page.evaluate(CELL_ON_SCREEN, [5, 9])
     page.mouse.move(x, y)
     hover = page.text_content("#hover")
-    assert hover.startswith("cell (5, 9): crop, drought 0.70") and "probe-1" in hover
+    assert hover.startswith("cell (5, 9): crop, drought 0.70 (its own reading)"), hover
+    assert "probe-1" in hover and "estimate" not in hover
+    # A cell never explored and never measured: the ants' value is marked as assumed, with
+    # the best estimate its water follows (the API's, test_readings checks its value).
+    x, y = page.evaluate(CELL_ON_SCREEN, [2, 14])
+    page.mouse.move(x, y)
+    hover = page.text_content("#hover")
+    assert re.search(
+        r"drought 1\.00 \(assumed driest: never explored\), watered as [01]\.\d\d \(best", hover
+    ), hover
     shot(page, "readings")
 
 

@@ -6,8 +6,10 @@ import numpy as np
 import pytest
 
 from planner import (
+    BASIS_NAMES,
     ColonyParams,
     FieldState,
+    drought_basis,
     drought_grid,
     drought_truth,
     irrigated_mask,
@@ -57,6 +59,26 @@ def test_drought_own_reading_idw_and_maximum_risk() -> None:
     assert d[1, 0] == 1.0 and d[0, 5] == 1.0
     # Explored, but no reading within idw_radius: 1.
     assert d[1, 8] == 1.0
+
+
+def test_drought_basis_tells_readings_from_assumed_values() -> None:
+    f = grid("." * 8 + "#\n" + "." * 9)
+    s = state_with(
+        f.shape, readings={(0, 0): 0.2, (0, 2): 0.6}, visits={(0, 1): 1, (1, 1): 1, (1, 8): 1}
+    )
+    basis = drought_basis(f, s, idw_radius=2.0)
+    names = {cell: BASIS_NAMES[basis[cell]] for cell in [(0, 0), (0, 1), (1, 0), (1, 8), (0, 8)]}
+    assert names == {
+        (0, 0): "its own reading",
+        (0, 1): "readings nearby",
+        (1, 0): "assumed driest: never explored",
+        (1, 8): "assumed driest: no reading nearby",
+        (0, 8): "not drivable",
+    }
+    # Where the basis says "assumed", the index is the maximum-risk 1.
+    d = drought_grid(f, s, idw_radius=2.0)
+    assumed = np.isin(basis, [3, 4])
+    assert assumed.sum() == 13 and (d[assumed] == 1.0).all()
 
 
 def test_idw_weights_are_inverse_square() -> None:

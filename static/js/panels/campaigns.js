@@ -2,11 +2,10 @@
 // the plan form's settings; between its start and target and back, or from wherever the
 // rover is into the crop the field needs most (the server chooses).
 import { api, say } from "../api.js";
-import { $, emit, state } from "../store.js";
+import { $, emit, ENDED, state } from "../store.js";
 import { planRequest } from "./planning.js";
 
 let source = null;
-const ENDED = new Set(["complete", "failed", "cancelled", "interrupted"]);
 
 async function submit(e) {
   e.preventDefault();
@@ -38,7 +37,6 @@ function watch(campaign) {
     bar.max = c.cruises;
     bar.value = c.done;
     label.textContent = describe(c);
-    // A progress event can already carry the final state before "end" arrives.
     cancel.disabled = ENDED.has(c.state);
     const ours = state.field && state.field.id === c.field_id;
     const planned = c.step && c.step !== "planning" ? c.plan_ids.at(-1) : null;

@@ -1,6 +1,6 @@
 // The cruises recorded on a field, and how often each cell was watered.
 import { api, listAll } from "../api.js";
-import { $, ask, on, state } from "../store.js";
+import { $, ask, on, state, when } from "../store.js";
 
 let map;
 
@@ -14,7 +14,7 @@ async function loadCruises() {
   for (const c of cruises) {
     for (const [r, col] of c.irrigated) visits[r][col] += 1;
     const li = document.createElement("li");
-    li.textContent = `#${c.id} ${c.mode} ${c.status}: ${c.path.length} cells, ${c.irrigated.length} sprayed, ${c.litres.toFixed(1)} L, ${c.readings_taken} readings`;
+    li.textContent = `#${c.id} ${c.mode} ${c.status}, ended ${when(c.ended_at)}: ${c.path.length} cells, ${c.irrigated.length} sprayed, ${c.litres.toFixed(1)} L, ${c.readings_taken} readings`;
     list.append(li);
   }
   if (!cruises.length) list.innerHTML = "<li class=muted>No cruise recorded yet.</li>";

@@ -1,7 +1,7 @@
 // Planning: start and target from the map or typed, the plan form, the job's progress.
 import { api, say } from "../api.js";
 import { TERRAIN } from "../map.js";
-import { $, emit, state } from "../store.js";
+import { $, emit, ENDED, state } from "../store.js";
 
 let map;
 
@@ -53,20 +53,39 @@ async function submit(e) {
   }
 }
 
+/** "running: round 2 of 3, iteration 140 of 300 in all, about 12 s left". */
+export function progressText(j, rounds, since) {
+  if (j.state === "queued") return "queued: waiting for a free planner";
+  const total = j.total || 1, per = Math.max(1, Math.round(total / rounds));
+  if (ENDED.has(j.state)) return `${j.state}: ${j.done} of ${total} iterations`;
+  if (j.done === 0) return `running: starting the colony (round 1 of ${rounds})`;
+  const round = Math.min(rounds, Math.floor((j.done - 1) / per) + 1);
+  const best = j.best_length ? `, this round's best ${j.best_length.toFixed(1)} cells` : "";
+  let left = "";
+  if (since && j.done > since.done) {
+    const seconds = ((performance.now() - since.t) / 1000 / (j.done - since.done)) * (total - j.done);
+    left = seconds < 60 ? `, about ${Math.max(1, Math.round(seconds))} s left` : `, about ${Math.round(seconds / 60)} min left`;
+  }
+  return `running: round ${round} of ${rounds}, iteration ${j.done} of ${total} in all${best}${left}`;
+}
+
 function watchJob(plan) {
   const job = plan.job;
   const bar = $("job-progress"), label = $("job-state"), cancel = $("cancel-job");
-  cancel.disabled = false;
   cancel.onclick = async () => {
     try { await api(`/jobs/${job.id}/cancel`, { method: "POST" }); } catch (err) { say($("plan-error"), err); }
   };
   const source = new EventSource(`/api/jobs/${job.id}/events`);
+  const rounds = plan.rounds || 1;
+  let since = null; // when the first iteration was seen: the estimate leaves out start-up
   const show = (j) => {
     bar.max = j.total || 1;
     bar.value = j.done;
-    const best = j.best_length ? `, best length ${j.best_length.toFixed(1)} cells` : "";
-    label.textContent = `${j.state}: iteration ${j.done} of ${j.total}${best}`;
+    label.textContent = progressText(j, rounds, since);
+    if (j.done > 0 && since === null) since = { t: performance.now(), done: j.done };
+    cancel.disabled = ENDED.has(j.state);
   };
+  show(job);
   source.addEventListener("progress", (e) => show(JSON.parse(e.data)));
   source.addEventListener("end", async (e) => {
     source.close();

@@ -2,7 +2,7 @@
 import { api, say } from "../api.js";
 import { sensorChart } from "../charts.js";
 import { TERRAIN } from "../map.js";
-import { $, ask, on, state } from "../store.js";
+import { $, ask, on, state, when } from "../store.js";
 
 let map;
 
@@ -10,7 +10,7 @@ async function loadDrought() {
   const wanted = ask("drought");
   const d = await api(`/fields/${state.field.id}/drought`);
   if (!wanted()) return;
-  state.drought = d.drought;
+  state.drought = d;
   map.setLayer("drought", d.drought);
 }
 
@@ -18,10 +18,17 @@ export function showHover(cell) {
   if (!cell || !state.field) return;
   const [r, c] = cell;
   const terrain = TERRAIN[state.field.grid[r][c]]?.name ?? "?";
-  const drought = state.drought ? state.drought[r][c].toFixed(2) : "-";
+  const d = state.drought;
+  let drought = "";
+  if (d && d.basis[r][c] !== 0) {
+    // The ants' index and the dose's estimate differ where the value is assumed: say which.
+    const basis = d.basis_names[d.basis[r][c]];
+    drought = `, drought ${d.drought[r][c].toFixed(2)} (${basis})`;
+    if (d.basis[r][c] >= 3) drought += `, watered as ${d.estimate[r][c].toFixed(2)} (best estimate)`;
+  }
   const last = state.readings.find((x) => x.row === r && x.col === c);
-  const reading = last ? `, last reading ${last.drought.toFixed(2)} (${last.sensor_id}, ${last.measured_at.slice(0, 16)})` : "";
-  $("hover").textContent = `cell (${r}, ${c}): ${terrain}, drought ${drought}${reading}`;
+  const reading = last ? `, last reading ${last.drought.toFixed(2)} (${last.sensor_id}, ${when(last.measured_at)})` : "";
+  $("hover").textContent = `cell (${r}, ${c}): ${terrain}${drought}${reading}`;
 }
 
 async function loadReadings() {
@@ -42,7 +49,7 @@ async function loadReadings() {
     table.insertAdjacentHTML("beforeend", "<tr><th>sensor</th><th>cell</th><th>drought</th><th>time</th></tr>");
     for (const r of latest) {
       const tr = document.createElement("tr");
-      for (const v of [r.sensor_id, `(${r.row}, ${r.col})`, r.drought.toFixed(2), r.measured_at.slice(0, 16).replace("T", " ")]) {
+      for (const v of [r.sensor_id, `(${r.row}, ${r.col})`, r.drought.toFixed(2), when(r.measured_at)]) {
         const td = document.createElement("td");
         td.textContent = v;
         tr.append(td);

@@ -2,6 +2,7 @@
 // convergence chart, downloads, and the Bayesian colony beside the classic one.
 import { api, listAll } from "../api.js";
 import { convergenceChart } from "../charts.js";
+import { gridOf } from "../map.js";
 import { $, ask, emit, on, state } from "../store.js";
 
 let map;
@@ -25,6 +26,7 @@ async function loadPlans(selectId) {
   } else {
     state.plan = null;
     map.layers.routes = [];
+    map.layers.drive = null;
     map.setLayer("water", null);
     for (const id of ["metrics", "convergence", "downloads", "round-select"]) $(id).textContent = "";
     $("metrics").textContent = "No finished plan for this field yet.";
@@ -59,15 +61,17 @@ function showRound() {
   }
   const r = results[state.round - 1];
   map.layers.routes = [r.path, ...results.filter((_, k) => k !== state.round - 1).map((x) => x.path)];
+  map.layers.drive = driveLayer(r.drive);
   const water = state.field.grid.map((row) => new Array(row.length).fill(0));
   for (const s of r.irrigation) water[s.row][s.col] += s.litres;
   map.setLayer("water", water);
   const rows = [
-    ["length", `${r.length_m.toFixed(1)} m (${r.length.toFixed(1)} cells)`],
+    ...driveRows(r),
+    ["route length", `${r.length_m.toFixed(1)} m (${r.length.toFixed(1)} cells)`],
     ["optimal", `${r.optimal_length_m.toFixed(1)} m`], ["ratio to optimal", r.ratio.toFixed(3)],
     ["coverage this round", `${(100 * r.coverage).toFixed(1)} %`],
     ["coverage in total", `${(100 * r.total_coverage).toFixed(1)} %`],
-    ["litres", r.litres.toFixed(1)], ["water saved", `${(100 * r.water_saved).toFixed(1)} %`],
+    ["litres planned", r.litres.toFixed(1)], ["water saved", `${(100 * r.water_saved).toFixed(1)} %`],
     ["litres on estimated soil", r.estimated_share == null ? "not reported" : `${(100 * r.estimated_share).toFixed(0)} %`],
     ["refills", r.refills], ["iterations to converge", r.iterations_to_converge],
   ];
@@ -88,6 +92,25 @@ function showRound() {
     a.setAttribute("download", "");
     $("downloads").append(a);
   }
+}
+
+/** The drive on the map: its track in grid cells, and where it stands to refill. */
+function driveLayer(drive) {
+  if (!drive) return null;
+  const locator = state.field.locator;
+  return {
+    track: drive.track.map(([lat, lon]) => gridOf(locator, lat, lon)),
+    refills: drive.waypoints
+      .filter((w) => w.kind === "stop" && w.hold > 0 && w.hold_flow === 0)
+      .map((w) => ({ row: w.row + 0.5, col: w.col + 0.5 })),
+  };
+}
+
+/** The headline: what the rover will do (the upload dialog and the mission say the same). */
+function driveRows(r) {
+  if (!r.drive) return [["drive", `none: ${r.drive_error ?? "not planned"}`]];
+  const d = r.drive, minutes = Math.max(1, Math.round(d.seconds / 60));
+  return [["rover drives", `${d.metres.toFixed(0)} m, about ${minutes} min, ${d.litres.toFixed(1)} litres, ${r.refills} refill trip(s)`]];
 }
 
 function compare(done) {

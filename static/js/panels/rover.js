@@ -1,19 +1,12 @@
 // The rover: its state as the server has it (every tab alike), mission upload with a
 // confirmation, start, stop, and the end of a mission with its cruise.
 import { api, say } from "../api.js";
+import { gridOf } from "../map.js";
 import { $, emit, on, state } from "../store.js";
 
 let map;
 
-function toGrid(lat, lon) {
-  // The server's geo-reference, linear about the field's centre (FieldDetail.locator).
-  const l = state.field.locator;
-  const dlat = lat - l.lat0, dlon = lon - l.lon0;
-  return {
-    row: l.row0 + l.drow_dlat * dlat + l.drow_dlon * dlon,
-    col: l.col0 + l.dcol_dlat * dlat + l.dcol_dlon * dlon,
-  };
-}
+const toGrid = (lat, lon) => gridOf(state.field.locator, lat, lon);
 
 function showRover(s) {
   state.rover = s;

@@ -3,7 +3,7 @@
 // against the classic one, watering every crop cell every day, and not watering at all.
 import { api, say } from "../api.js";
 import { seasonChart } from "../charts.js";
-import { $, ask, on, state } from "../store.js";
+import { $, ask, ENDED, on, state } from "../store.js";
 import { planRequest } from "./planning.js";
 
 const NAMES = { bayes: "Bayesian colony", classic: "classic colony", uniform: "every crop cell", none: "no water" };
@@ -34,9 +34,9 @@ function watch(season) {
     const how = season.rover === "sim" ? ", driven by the simulated rover" : "";
     label.textContent = `Season #${season.id} (${season.days} days, seed ${season.seed}${how}): ` +
       `${job.state}, ${job.done} of ${job.total} simulated days`;
+    cancel.disabled = ENDED.has(job.state);
   };
   show(season.job);
-  cancel.disabled = false;
   cancel.onclick = () => api(`/jobs/${season.job.id}/cancel`, { method: "POST" }).catch((err) => say($("season-error"), err));
   source = new EventSource(`/api/jobs/${season.job.id}/events`);
   source.addEventListener("progress", (e) => show(JSON.parse(e.data)));
