@@ -12,9 +12,22 @@ from app.api import (
     readings,
     rover,
     seasons,
+    token,
     water,
 )
 
 api_router = APIRouter(prefix="/api")
-for module in (fields, readings, plans, jobs, cruises, missions, rover, water, campaigns, seasons):
+for module in (
+    fields,
+    readings,
+    plans,
+    jobs,
+    cruises,
+    missions,
+    rover,
+    water,
+    campaigns,
+    seasons,
+    token,
+):
     api_router.include_router(module.router)

@@ -20,10 +20,13 @@ router = APIRouter(prefix="/fields", tags=["fields"])
 
 
 def _detail(field: Field) -> FieldDetail:
+    start, target = fields.marks_of(field)
     return FieldDetail.model_validate(
         {
             **FieldRead.model_validate(field).model_dump(),
             "grid": field.terrain.split("\n"),
+            "start": start,
+            "target": target,
             "counts": fields.counts(field),
             "locator": fields.locator_of(field),
         }
@@ -108,11 +111,16 @@ def read_field(session: SessionDep, field_id: int) -> FieldDetail:
     return _detail(fields.get(session=session, field_id=field_id))
 
 
-@router.patch("/{field_id:int}", dependencies=[WriteAccess])
+@router.patch("/{field_id:int}", dependencies=[WriteAccess], responses=errors(409))
 def update_field(session: SessionDep, field_id: int, data: FieldUpdate) -> FieldDetail:
-    """Rename the field or change its drying rate."""
+    """Correct the field: name, drying rate, cell size, corner, rotation, soil values.
+
+    The map and its cruises stay; readings are placed again from where they were taken
+    (a 409, with nothing changed, when one would fall outside); a change to what plans
+    depend on counts ``revision`` up, and plans made before are marked so.
+    """
     changes = data.model_dump(exclude_none=True)
-    return _detail(fields.update(session=session, field_id=field_id, **changes))
+    return _detail(fields.update(session=session, field_id=field_id, changes=changes))
 
 
 @router.delete(

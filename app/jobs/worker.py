@@ -25,7 +25,7 @@ from app.models.job import CANCELLED, DONE, FAILED, RUNNING
 from app.report import round_to_dict
 from app.season import run_season
 from app.services.fields import georef_of, grid_of
-from app.services.history import field_state
+from app.services.history import field_state, snapshot
 from app.services.plans import planner_params
 from planner import ColonyParams, PlanCancelled, PlannerError, plan
 from planner.route import RouteParams
@@ -139,6 +139,9 @@ def _run_plan(factory: Any, job_id: int, attempt: int, plan_id: int, progress: _
         params = planner_params(record.params)
         edge_m = float(record.params.get("edge_m", 0.0))
         state = field_state(session=s, field=field, grid=grid, params=params)
+        # What the plan is made from, as it is now: another plan is comparable only when
+        # made from the same (the dashboard's comparison; uploads check the revision).
+        record.params = {**record.params, "history": snapshot(session=s, field=field)}
         request = (record.start_row, record.start_col), (record.target_row, record.target_col)
         rounds, algorithm, seed = record.rounds, record.algorithm, record.seed
     result = plan(

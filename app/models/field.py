@@ -6,6 +6,7 @@ from sqlalchemy import Float, Integer, String, Text
 from sqlalchemy.orm import Mapped, mapped_column
 
 from app.db import Base, UTCDateTime, utcnow
+from app.schemas.common import DEFAULT_LAT, DEFAULT_LON
 
 
 class Field(Base):
@@ -26,4 +27,12 @@ class Field(Base):
     wilting_point: Mapped[float] = mapped_column(Float, default=12.0)
     #: drought index the soil gains a day without water: ages readings for the dose
     dry_rate_per_day: Mapped[float] = mapped_column(Float, default=0.05, server_default="0.05")
+    #: counts edits of what plans depend on (cell size, corner, rotation, soil): a plan
+    #: records the revision it was made for (`services.fields.update`)
+    revision: Mapped[int] = mapped_column(Integer, default=1, server_default="1")
     created_at: Mapped[datetime] = mapped_column(UTCDateTime(), default=utcnow)
+
+    @property
+    def located(self) -> bool:
+        """False while the field sits at the demo location (the API's default corner)."""
+        return (self.lat, self.lon) != (DEFAULT_LAT, DEFAULT_LON)

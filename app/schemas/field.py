@@ -5,7 +5,16 @@ from typing import Annotated
 
 from pydantic import Field, model_validator
 
-from app.schemas.common import DEFAULT_LAT, DEFAULT_LON, Latitude, Longitude, Number, Read, Strict
+from app.schemas.common import (
+    DEFAULT_LAT,
+    DEFAULT_LON,
+    Cell,
+    Latitude,
+    Longitude,
+    Number,
+    Read,
+    Strict,
+)
 
 Name = Annotated[str, Field(min_length=1, max_length=200)]
 CellSize = Annotated[float, Number, Field(gt=0, le=1000, description="cell edge in metres")]
@@ -51,16 +60,26 @@ class FieldCreate(FieldBase):
 
 
 class FieldUpdate(Strict):
-    """What can change on a field without touching its history (absent: unchanged)."""
+    """Corrections to a field (absent: unchanged). The map's cells stay, so its cruises
+    stay; readings are placed again from their latitude/longitude; moisture readings are
+    converted again with new soil values. See `app.services.fields.update`."""
 
     name: Name | None = None
     dry_rate_per_day: DryRate | None = None
+    cell_size: CellSize | None = None
+    lat: Latitude | None = None
+    lon: Longitude | None = None
+    rotation: Rotation | None = None
+    field_capacity: Percent | None = None
+    wilting_point: Percent | None = None
 
 
 class FieldRead(FieldBase):
     id: int
     rows: int
     cols: int
+    revision: int = Field(description="counts edits of cell size, corner, rotation or soil")
+    located: bool = Field(description="false while the field sits at the demo location")
     created_at: datetime
 
 
@@ -80,6 +99,8 @@ class Locator(Read):
 
 
 class FieldDetail(FieldRead):
-    grid: list[str]
+    grid: list[str] = Field(description="the map's text rows; S and T where it marks them")
+    start: Cell | None = Field(description="the start the map file marks (S), if any")
+    target: Cell | None = Field(description="the target the map file marks (T), if any")
     counts: dict[str, int]
     locator: Locator

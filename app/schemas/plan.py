@@ -189,6 +189,16 @@ class EstimateUsed(Read):
     dry_rate_per_day: float
 
 
+class PlanHistory(Read):
+    """What a plan was made from besides its request (recorded when its job ran)."""
+
+    field_revision: int
+    cruises: int
+    last_cruise_id: int
+    readings: int
+    last_reading_id: int
+
+
 class PlanSettings(Read):
     """What the plan ran with (the request's settings and the rover's)."""
 
@@ -201,6 +211,9 @@ class PlanSettings(Read):
     refill_seconds: float | None = None
     estimate: EstimateUsed | None = None
     continuation: Literal["none", "return", "alternate"] = "none"
+    history: PlanHistory | None = Field(
+        default=None, description="the field's revision, cruises and readings it was made from"
+    )
 
 
 class PlanRead(Read):

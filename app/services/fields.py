@@ -1,10 +1,11 @@
-"""Fields: create from a map or a JSON body, list, read, rename, delete."""
+"""Fields: create from a map or a JSON body, list, read, correct, delete."""
 
 from __future__ import annotations
 
 import dataclasses
 import functools
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 from sqlalchemy import func, select
@@ -33,7 +34,10 @@ def _check_size(grid: FieldGrid) -> None:
 def _store(session: Session, meta: FieldBase, grid: FieldGrid) -> Field:
     _check_size(grid)
     rows, cols = grid.shape
-    field = Field(rows=rows, cols=cols, terrain=grid.to_text(), **meta.model_dump(exclude={"grid"}))
+    # The map's own start and target stay in its text, as S and T (ground underneath).
+    marks = {cell: mark for cell, mark in ((grid.start, "S"), (grid.target, "T")) if cell}
+    terrain = grid.to_text(marks)
+    field = Field(rows=rows, cols=cols, terrain=terrain, **meta.model_dump(exclude={"grid"}))
     session.add(field)
     session.flush()
     return field
@@ -100,20 +104,43 @@ def count(*, session: Session) -> int:
     return int(session.scalar(select(func.count(Field.id))) or 0)
 
 
-def update(
-    *,
-    session: Session,
-    field_id: int,
-    name: str | None = None,
-    dry_rate_per_day: float | None = None,
-) -> Field:
-    """Rename a field or change its drying rate (None: unchanged)."""
+def update(*, session: Session, field_id: int, changes: dict[str, Any]) -> Field:
+    """Correct a field; ``changes`` maps `FieldUpdate`'s names to new values.
+
+    The map's cells stay, so its cruises (cells driven and watered) stay as they are.
+    A new cell size, corner or rotation places every reading again from its latitude and
+    longitude (the sensors did not move; the field's cells did), and new soil values
+    convert moisture readings again: refused, with nothing changed, when a reading would
+    fall outside the field. Any of these count the field's revision up, so plans made
+    before can be told from plans made after (`app.services.plans`).
+    """
     field = get(session=session, field_id=field_id)
-    if name is not None:
-        field.name = name
-    if dry_rate_per_day is not None:
-        field.dry_rate_per_day = dry_rate_per_day
+    soil = {k: changes.get(k, getattr(field, k)) for k in ("field_capacity", "wilting_point")}
+    if soil["wilting_point"] >= soil["field_capacity"]:
+        raise InvalidInput(
+            f"wilting_point ({soil['wilting_point']}) must be below field_capacity "
+            f"({soil['field_capacity']})"
+        )
+    revised = any(k in REVISING and changes[k] != getattr(field, k) for k in changes)
+    for key, value in changes.items():
+        setattr(field, key, value)
+    if revised:
+        # Imported here: the readings service places points with this module's georef_of.
+        from app.services import readings
+
+        readings.place_again(session=session, field=field)
+        field.revision += 1
     return field
+
+
+#: What plans depend on: editing any of these counts a field's revision up.
+REVISING = frozenset({"cell_size", "lat", "lon", "rotation", "field_capacity", "wilting_point"})
+
+
+def marks_of(field: Field) -> tuple[tuple[int, int] | None, tuple[int, int] | None]:
+    """The start and target the field's map file marked (S and T), if any."""
+    grid = grid_of(field)
+    return grid.start, grid.target
 
 
 def delete(*, session: Session, field_id: int, confirm: bool) -> None:

@@ -6,10 +6,10 @@ from dataclasses import replace
 
 import numpy as np
 from numpy.typing import NDArray
-from sqlalchemy import select
+from sqlalchemy import func, select
 from sqlalchemy.orm import Session
 
-from app.models import Cruise, Field
+from app.models import Cruise, Field, Reading
 from app.schemas.reading import DroughtGrid
 from app.services.fields import grid_of
 from app.services.readings import count, latest_grids
@@ -42,6 +42,25 @@ def field_state(
         state = after_cruise(grid, state, sprayed, params=params)
     measured, age_days = latest_grids(session=session, field=field)
     return replace(state, measured=measured, measured_age_days=age_days)
+
+
+def snapshot(*, session: Session, field: Field) -> dict[str, int]:
+    """What a plan is made from besides its request: the field's revision and how many
+    cruises and readings it had (with the newest of each), so two plans can be told to
+    be comparable (`app.schemas.plan.PlanHistory`)."""
+    cruises = session.execute(
+        select(func.count(Cruise.id), func.max(Cruise.id)).where(Cruise.field_id == field.id)
+    ).one()
+    readings = session.execute(
+        select(func.count(Reading.id), func.max(Reading.id)).where(Reading.field_id == field.id)
+    ).one()
+    return {
+        "field_revision": field.revision,
+        "cruises": int(cruises[0]),
+        "last_cruise_id": int(cruises[1] or 0),
+        "readings": int(readings[0]),
+        "last_reading_id": int(readings[1] or 0),
+    }
 
 
 def drought_map(*, session: Session, field: Field) -> tuple[NDArray[np.float64], FieldGrid]:

@@ -68,6 +68,13 @@ def build_for_round(
     plan = plans.get(session=session, plan_id=plan_id)
     result = plans.round_result(plan=plan, number=number)
     field = fields.get(session=session, field_id=plan.field_id)
+    made_for = int(plan.params.get("history", {}).get("field_revision", 1))
+    if made_for != field.revision:
+        raise Conflict(
+            f"plan {plan_id} was made before field {field.id} was last corrected (its cell "
+            "size, corner, rotation or soil): its water and distances are out of date, plan "
+            "again"
+        )
     speed = float(plan.params.get("speed", settings.rover_speed_m_s))
     pump = float(plan.params.get("pump_l_per_s", settings.pump_l_per_s))
     edge_m = float(plan.params.get("edge_m", 0.0))  # as the plan's routes were made

@@ -17,7 +17,7 @@ from sqlalchemy import Select, func, select
 from sqlalchemy.orm import Session, aliased
 
 from app.db import utcnow
-from app.errors import InvalidInput
+from app.errors import Conflict, InvalidInput
 from app.models import Field, Reading
 from app.schemas.reading import ReadingCreate
 from app.services.fields import georef_of
@@ -65,6 +65,29 @@ def _rows_for(field: Field, items: Sequence[ReadingCreate], where: Sequence[str]
             )
         )
     return out
+
+
+def place_again(*, session: Session, field: Field) -> None:
+    """Every reading of ``field`` placed on its cells from its latitude/longitude and its
+    drought converted again, after the field's corner, scale or soil changed; a `Conflict`
+    (and nothing changed) when one would fall outside the field."""
+    stored = session.scalars(select(Reading).where(Reading.field_id == field.id)).all()
+    if not stored:
+        return
+    lat = np.array([r.lat for r in stored])
+    lon = np.array([r.lon for r in stored])
+    rows, cols = georef_of(field).latlon_to_cell(lat, lon)
+    outside = ~((rows >= 0) & (rows < field.rows) & (cols >= 0) & (cols < field.cols))
+    if outside.any():
+        first = stored[int(np.argmax(outside))]
+        raise Conflict(
+            f"{int(outside.sum())} of the field's {len(stored)} readings would lie outside "
+            f"it (the first: sensor {first.sensor_id!r} at {first.lat}, {first.lon}); "
+            "nothing was changed"
+        )
+    for k, reading in enumerate(stored):
+        reading.row, reading.col = int(rows[k]), int(cols[k])
+        reading.drought = drought_index(reading.kind, reading.value, field)
 
 
 def add_batch(*, session: Session, field: Field, items: Sequence[ReadingCreate]) -> int:

@@ -17,6 +17,15 @@ export function setToken(value) {
   localStorage.setItem(TOKEN_KEY, value.trim());
 }
 
+/** Whether `value` opens the server's write endpoints (nothing is written). */
+export async function tokenOpens(value) {
+  const response = await fetch("/api/token", { headers: { Authorization: `Bearer ${value.trim()}` } });
+  return response.ok;
+}
+
+const NO_TOKEN = "Changes need the server's API token: paste it in the box at the top right " +
+  "(the server keeps it in data/api-token) and press Save.";
+
 /** fetch JSON from /api; errors become ApiError with the API's own message. */
 export async function api(path, { method = "GET", json, form } = {}) {
   const headers = {};
@@ -43,8 +52,9 @@ export async function api(path, { method = "GET", json, form } = {}) {
     data = { detail: text };
   }
   if (!response.ok) {
-    let detail = (data && data.detail) || `${response.status} ${response.statusText}`;
-    if (response.status === 401) detail = `${detail} Paste the token in the box at the top right.`;
+    let detail = (data && data.detail) || `The server could not do this (${response.statusText || response.status}).`;
+    if (response.status === 401) detail = NO_TOKEN;
+    if (response.status === 413) detail = `The file is too large for the server: ${detail}`;
     throw new ApiError(response.status, detail);
   }
   return data;

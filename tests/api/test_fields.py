@@ -11,8 +11,10 @@ from PIL import Image
 from app.config import Settings
 from app.main import create_app
 from planner import TERRAIN_COLOURS, GeoReference
+from tests.waiting import wait_job
 
 from .helpers import FARM, TOKEN, make_field
+from .test_plans import submit
 
 
 def field_count(client: TestClient) -> int:
@@ -269,3 +271,73 @@ def test_a_fields_locator_places_points_as_its_geo_reference_does(client: TestCl
     metres = np.hypot(row - rows, col - cols) * f["cell_size"]
     assert metres.max() < 0.06, metres
     assert metres[4] < 0.001  # exact at the centre (150, 200)
+
+
+def test_a_map_files_start_and_target_come_with_the_field(client: TestClient) -> None:
+    marked = ["~.Sccc", "~.cccT"]
+    got = make_field(client, grid=marked)
+    assert got["start"] == [0, 2] and got["target"] == [1, 5]
+    assert got["grid"] == marked  # S and T stay in the map, ground underneath
+    assert got["counts"]["ground"] == 4 and got["counts"]["crop"] == 6
+    plain = make_field(client)
+    assert plain["start"] is None and plain["target"] is None
+    # A field at the API's default corner says so: the dashboard flags it.
+    assert plain["located"] is False and make_field(client, lat=52.0)["located"] is True
+
+
+def test_correcting_a_field_keeps_its_history_and_places_readings_again(
+    client: TestClient,
+) -> None:
+    from .test_readings import reading
+
+    f = make_field(client, lat=52.0, lon=5.0)
+    batch = [reading(f, 3, 4, 0.4), reading(f, 5, 8, 25.0, kind="moisture", sensor="m")]
+    assert (
+        client.post(f"/api/fields/{f['id']}/readings", json={"readings": batch}).status_code == 201
+    )
+    plan = submit(client, f["id"])
+    wait_job(client, plan["job"]["id"])
+    history = client.get(f"/api/plans/{plan['id']}").json()["params"]["history"]
+    assert history["field_revision"] == 1 and history["readings"] == 2
+    assert f["revision"] == 1
+
+    # The corner was a cell's width too far east: the sensors sit one cell further east.
+    # (Cell coordinates count from cell centres: the corner is at -0.5, one cell west -1.5.)
+    east = GeoReference(52.0, 5.0, 1.0, 0.0).cell_to_latlon([-0.5], [-1.5])
+    fixed = client.patch(f"/api/fields/{f['id']}", json={"lon": float(east[1][0])})
+    assert fixed.status_code == 200, fixed.text
+    assert fixed.json()["revision"] == 2 and fixed.json()["grid"] == FARM
+    cells = {r["sensor_id"]: (r["row"], r["col"]) for r in readings_of(client, f["id"])}
+    assert cells == {"s1": (3, 5), "m": (5, 9)}
+    # New soil values convert the moisture reading again: (30 - 25) / (30 - 10) = 0.25.
+    soil = client.patch(f"/api/fields/{f['id']}", json={"field_capacity": 30, "wilting_point": 10})
+    assert soil.status_code == 200 and soil.json()["revision"] == 3
+    moisture = [r for r in readings_of(client, f["id"]) if r["sensor_id"] == "m"]
+    assert moisture[0]["drought"] == pytest.approx(0.25)
+    # Renaming changes nothing plans depend on.
+    assert client.patch(f"/api/fields/{f['id']}", json={"name": "N"}).json()["revision"] == 3
+    # The plan made before says which revision it was for, and cannot be uploaded.
+    preview = client.get(f"/api/plans/{plan['id']}/rounds/1/mission/preview")
+    assert preview.status_code == 409 and "plan again" in preview.json()["detail"]
+
+
+def test_a_correction_that_would_lose_readings_changes_nothing(client: TestClient) -> None:
+    from .test_readings import reading
+
+    f = make_field(client, lat=52.0, lon=5.0)
+    batch = [reading(f, 6, 11, 0.4, sensor="corner")]
+    assert (
+        client.post(f"/api/fields/{f['id']}/readings", json={"readings": batch}).status_code == 201
+    )
+    smaller = client.patch(f"/api/fields/{f['id']}", json={"cell_size": 0.5, "name": "x"})
+    assert smaller.status_code == 409 and "'corner'" in smaller.json()["detail"]
+    after = client.get(f"/api/fields/{f['id']}").json()
+    assert after["cell_size"] == 1.0 and after["name"] == "North plot" and after["revision"] == 1
+    assert [(r["row"], r["col"]) for r in readings_of(client, f["id"])] == [(6, 11)]
+    bad = client.patch(f"/api/fields/{f['id']}", json={"wilting_point": 40})
+    assert bad.status_code == 422 and "below field_capacity" in bad.json()["detail"]
+
+
+def readings_of(client: TestClient, field_id: int) -> list[dict[str, Any]]:
+    items: list[dict[str, Any]] = client.get(f"/api/fields/{field_id}/readings").json()["items"]
+    return items

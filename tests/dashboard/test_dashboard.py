@@ -40,7 +40,21 @@ PIXEL_BESIDE_CENTRE = """([r, c]) => {
 }"""
 
 
+# Whether an element is wholly inside the window (the page's own scrolling included).
+IN_VIEW = """(id) => {
+  const r = document.getElementById(id).getBoundingClientRect();
+  return r.top >= 0 && r.left >= 0 && r.bottom <= innerHeight && r.right <= innerWidth;
+}"""
+
+
+def map_and_rover_in_view(page: Any) -> bool:
+    """Scrolled to the rover's status, is the map still in view beside it?"""
+    page.locator("#rover-state").scroll_into_view_if_needed()
+    return bool(page.evaluate(IN_VIEW, "rover-state") and page.evaluate(IN_VIEW, "map"))
+
+
 def click_cell(page: Any, r: int, c: int) -> None:
+    page.locator("#map").scroll_into_view_if_needed()  # an operator scrolls to it first
     x, y = page.evaluate(CELL_ON_SCREEN, [r, c])
     page.mouse.click(x, y)
 
@@ -49,9 +63,17 @@ def pixel(page: Any, r: int, c: int) -> tuple[int, int, int]:
     return tuple(page.evaluate(PIXEL, [r, c]))
 
 
+def open_upload(page: Any) -> None:
+    """The "Add a field" form, which is open only while the server has no field."""
+    page.wait_for_selector("#field-list[data-loaded]", state="attached")
+    if not page.evaluate("document.getElementById('upload').open"):
+        page.click("#upload summary")
+
+
 def upload_field(page: Any, tmp_path: Path, name: str) -> None:
     path = tmp_path / "plot.txt"
     path.write_text("\n".join(FARM) + "\n")
+    open_upload(page)
     page.set_input_files("#upload-file", str(path))
     page.wait_for_selector("#upload-preview canvas")
     page.fill("#upload-form input[name=name]", name)
@@ -138,6 +160,10 @@ def test_map_to_plan_to_rover_to_recorded_cruise(
     page.wait_for_function(
         "document.getElementById('rover-state').textContent.includes('MISSION')", timeout=20_000
     )
+    # One screen at 1400x900: the map and the rover's status in view together.
+    assert page.evaluate("document.scrollingElement.scrollHeight <= innerHeight")
+    assert map_and_rover_in_view(page)
+    assert page.text_content("#rover-strip").startswith("Rover: #")  # under the map too
     before = page.evaluate("JSON.stringify(window.fieldantMap.layers.rover)")
     page.wait_for_function(
         f"JSON.stringify(window.fieldantMap.layers.rover) !== {before!r}", timeout=10_000
@@ -203,6 +229,7 @@ def test_bad_input_shows_the_api_message(page: Any, stack: dict[str, Any], tmp_p
     page.goto("/")
     broken = tmp_path / "broken.png"
     broken.write_bytes(b"\x89PNG\r\n\x1a\n" + b"\x00" * 40)
+    open_upload(page)
     page.set_input_files("#upload-file", str(broken))
     page.fill("#upload-form input[name=name]", "broken")
     page.click("#upload-form button[type=submit]")
@@ -217,14 +244,24 @@ def test_bad_input_shows_the_api_message(page: Any, stack: dict[str, Any], tmp_p
     page.fill("#plan-form input[name=start]", "two")
     page.click("#plan-form button[type=submit]")
     page.wait_for_function("document.getElementById('plan-error').textContent.includes('row,col')")
-    page.fill("#token", "wrong")  # a mistyped token: writes are refused, with a hint
+    page.fill("#token", "wrong")  # a mistyped token is checked, and not saved
     page.click("#token-form button")
+    page.wait_for_function(
+        "document.getElementById('token-state').textContent.includes('not saved')"
+    )
+    assert page.evaluate("localStorage.getItem('fieldant-token')") == TOKEN
+    page.fill("#token", TOKEN)
+    page.click("#token-form button")
+    page.wait_for_function("document.getElementById('token-state').textContent.includes('allowed')")
+    # A token saved once and since changed on the server: writes are refused in plain words.
+    page.evaluate("localStorage.setItem('fieldant-token', 'stale')")
     page.click("#delete-field")  # confirm() is auto-dismissed by Playwright: nothing happens
     page.on("dialog", lambda d: d.accept())
     page.click("#delete-field")
     page.wait_for_selector("#map-error:not(:empty)")
-    assert "API token" in page.text_content("#map-error")
-    assert "Paste the token" in page.text_content("#map-error")
+    refused = page.text_content("#map-error")
+    assert "API token: paste it in the box at the top right" in refused, refused
+    assert "Bearer" not in refused and "endpoint" not in refused
     assert "Obstacle plot" in page.text_content("#field-list")  # nothing was deleted
     shot(page, "bad-input")
 
@@ -244,8 +281,16 @@ def test_tablet_layout_and_keyboard(browser: Any, stack: dict[str, Any]) -> None
     try:
         page.goto("/")
         page.wait_for_selector("#field-list li")
-        # Nothing sticks out sideways on a tablet: the panels stack.
+        # Nothing sticks out sideways on a tablet: the panels stack, the map first, and
+        # it stays at the top while the rover's status is scrolled to; the "Add a field"
+        # form is closed while fields exist.
         assert page.evaluate("document.scrollingElement.scrollWidth <= window.innerWidth")
+        assert page.evaluate(IN_VIEW, "map") and not page.is_visible("#upload-form")
+        page.wait_for_function(
+            "document.getElementById('rover-state').textContent.includes('HOLD')"
+        )
+        assert map_and_rover_in_view(page)
+        assert page.evaluate("document.scrollingElement.scrollTop") > 0  # it did scroll
         # The map takes the keyboard: focus it, zoom with +, pan with the arrows.
         page.focus("#map")
         before = page.evaluate("({...window.fieldantMap.view})")

@@ -1,5 +1,5 @@
-// The token box and the fields panel: list, select, delete, upload with a preview.
-import { api, listAll, say, setToken, token } from "../api.js";
+// The token box and the fields panel: list, select, correct, delete, upload with a preview.
+import { api, listAll, say, setToken, token, tokenOpens } from "../api.js";
 import { TERRAIN, terrainImage } from "../map.js";
 import { $, ask, emit, state } from "../store.js";
 
@@ -19,6 +19,8 @@ export async function loadFields(selectId) {
     li.dataset.id = f.id;
     list.append(li);
   }
+  if (!list.dataset.loaded) $("upload").open = fields.length === 0; // a first field; then out of the way
+  list.dataset.loaded = "true";
   const id = selectId ?? state.field?.id ?? fields[0]?.id;
   if (id !== undefined) await selectField(id);
 }
@@ -31,12 +33,49 @@ async function selectField(id) {
     if (!wanted()) return;
     state.field = field;
     for (const li of $("field-list").children) li.setAttribute("aria-current", String(Number(li.dataset.id) === id));
-    $("field-title").textContent = `${field.name}: ${field.rows}x${field.cols} cells of ${field.cell_size} m`;
     $("delete-field").disabled = false;
+    fillCorrection(field);
     map.setField(field);
-    await emit("field");
+    const loaded = emit("field"); // its listeners start now: the map's ends are the field's
+    const where = field.located ? "" : " (at the demo location: set its corner under Correct this field)";
+    $("field-title").textContent = `${field.name}: ${field.rows}x${field.cols} cells of ${field.cell_size} m${where}`;
+    await loaded;
   } catch (err) {
     say($("map-error"), err);
+  }
+}
+
+/** The correction form holds the selected field's values. */
+function fillCorrection(field) {
+  const f = $("edit-form").elements;
+  for (const name of ["name", "cell_size", "lat", "lon", "rotation", "field_capacity", "wilting_point", "dry_rate_per_day"]) {
+    f[name].value = field[name];
+  }
+  $("edit-form").hidden = false;
+  say($("edit-state"));
+}
+
+async function correct(e) {
+  e.preventDefault();
+  const f = e.target.elements, field = state.field;
+  say($("edit-state"));
+  const changes = {};
+  for (const name of ["name", "cell_size", "lat", "lon", "rotation", "field_capacity", "wilting_point", "dry_rate_per_day"]) {
+    const value = name === "name" ? f[name].value : Number(f[name].value);
+    if (value !== field[name]) changes[name] = value;
+  }
+  if (!Object.keys(changes).length) {
+    $("edit-state").textContent = "Nothing to change.";
+    return;
+  }
+  try {
+    const fixed = await api(`/fields/${field.id}`, { method: "PATCH", json: changes });
+    await loadFields(fixed.id);
+    $("edit-state").textContent = fixed.revision > field.revision
+      ? `Saved. Readings were placed again; plans made before this are out of date: plan again.`
+      : "Saved.";
+  } catch (err) {
+    say($("edit-state"), err);
   }
 }
 
@@ -62,10 +101,19 @@ async function preview() {
   box.textContent = "";
   say($("upload-error"));
   if (!file) return;
-  if (file.type.startsWith("image/")) {
+  const image = file.type.startsWith("image/");
+  $("image-size").hidden = !image;
+  if (image) {
     const img = document.createElement("img");
     img.alt = "preview of the uploaded map";
     img.src = URL.createObjectURL(file);
+    img.addEventListener("load", () => {
+      // One cell a pixel unless told otherwise: say so, so a photo is not a 640x640 field.
+      const f = $("upload-form").elements;
+      if (!f.rows.value) f.rows.placeholder = String(img.naturalHeight);
+      if (!f.cols.value) f.cols.placeholder = String(img.naturalWidth);
+      box.append(document.createTextNode(`${img.naturalHeight} x ${img.naturalWidth} pixels: one cell a pixel unless you give rows and columns`));
+    });
     box.append(img);
     return;
   }
@@ -96,6 +144,9 @@ async function upload(e) {
   e.preventDefault();
   say($("upload-error"));
   const form = new FormData(e.target);
+  // Empty optional boxes are left to the server's defaults (and a field with no corner
+  // is flagged as at the demo location).
+  for (const [key, value] of [...form.entries()]) if (value === "") form.delete(key);
   try {
     const field = await api("/fields/upload", { method: "POST", form });
     await loadFields(field.id);
@@ -108,11 +159,22 @@ export function init(mapView) {
   map = mapView;
   $("token").value = token();
   $("token-state").textContent = token() ? "saved" : "";
-  $("token-form").addEventListener("submit", (e) => {
+  $("token-form").addEventListener("submit", async (e) => {
     e.preventDefault();
-    setToken($("token").value);
-    $("token-state").textContent = "saved";
+    const value = $("token").value;
+    try {
+      if (!(await tokenOpens(value))) {
+        $("token-state").textContent = "not the server's token: not saved (it is in data/api-token)";
+        return;
+      }
+    } catch {
+      $("token-state").textContent = "the server cannot be reached to check it";
+      return;
+    }
+    setToken(value);
+    $("token-state").textContent = "saved: changes are allowed";
   });
+  $("edit-form").addEventListener("submit", correct);
   $("delete-field").addEventListener("click", deleteField);
   $("upload-file").addEventListener("change", preview);
   $("upload-form").addEventListener("submit", upload);

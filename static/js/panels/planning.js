@@ -1,7 +1,7 @@
 // Planning: start and target from the map or typed, the plan form, the job's progress.
 import { api, say } from "../api.js";
 import { TERRAIN } from "../map.js";
-import { $, emit, ENDED, state } from "../store.js";
+import { $, emit, ENDED, on, state } from "../store.js";
 
 let map;
 
@@ -100,7 +100,18 @@ function watchJob(plan) {
   };
 }
 
+/** A newly selected field's start and target: the ones its map file marks (S, T), if any. */
+function fieldEnds() {
+  const f = $("plan-form").elements, field = state.field;
+  for (const key of ["start", "target"]) {
+    f[key].value = field[key] ? field[key].join(",") : "";
+    map.marks[key] = field[key] ?? null;
+  }
+  state.pickNext = "start";
+}
+
 export function init(mapView) {
   map = mapView;
   $("plan-form").addEventListener("submit", submit);
+  on("field", fieldEnds);
 }

@@ -30,6 +30,10 @@ function showRover(s) {
     map.layers.rover = { ...toGrid(s.lat, s.lon), heading: s.heading, lat: s.lat, lon: s.lon };
     map.draw();
   }
+  // Under the map, so the map and the rover's state are in view together.
+  $("rover-strip").textContent = s.connected
+    ? `Rover: ${missionText(s)}, pump ${s.pump > 0 ? `on (${Math.round(100 * s.pump)} %)` : "off"}, ${s.mode ?? "-"}`
+    : `Rover: not connected${s.error ? ` (${s.error})` : ""}`;
   $("mission-progress").max = s.parts || 1;
   $("mission-progress").value = s.recording ? (s.part || 0) : 0;
   // The mission as the server has it: a fresh page (another tab, a tablet) learns it here.
