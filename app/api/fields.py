@@ -12,7 +12,7 @@ from app.deps import CpuDep, SessionDep, SettingsDep, WriteAccess
 from app.errors import InvalidInput
 from app.limits import LIMITS
 from app.models import Field
-from app.schemas.common import DEFAULT_LAT, DEFAULT_LON, Page
+from app.schemas.common import Page
 from app.schemas.field import FieldBase, FieldCreate, FieldDetail, FieldRead, FieldUpdate
 from app.services import fields, render
 
@@ -70,8 +70,10 @@ async def upload_field(
     file: Annotated[UploadFile, File(description="text map, PNG/JPEG, JSON grid or GeoJSON")],
     name: Annotated[str, Form(min_length=1, max_length=200)],
     cell_size: Annotated[float, Form(gt=0, le=1000)] = 1.0,
-    lat: Annotated[float, Form(gt=-90, lt=90)] = DEFAULT_LAT,
-    lon: Annotated[float, Form(ge=-180, le=180)] = DEFAULT_LON,
+    lat: Annotated[
+        float | None, Form(gt=-90, lt=90, description="default: the demo location")
+    ] = None,
+    lon: Annotated[float | None, Form(ge=-180, le=180)] = None,
     rotation: Annotated[float, Form(ge=-360, le=360)] = 0.0,
     field_capacity: Annotated[float, Form(gt=0, le=100)] = 35.0,
     wilting_point: Annotated[float, Form(gt=0, le=100)] = 12.0,
@@ -83,12 +85,14 @@ async def upload_field(
     content = await read_limited(file, settings)
     if (rows is None) != (cols is None):
         raise InvalidInput("give both rows and cols to scale an image, or neither")
+    if (lat is None) != (lon is None):
+        raise InvalidInput("give both lat and lon of the north-west corner, or neither")
     try:
+        corner = {"lat": lat, "lon": lon} if lat is not None and lon is not None else {}
         meta = FieldBase(
             name=name,
             cell_size=cell_size,
-            lat=lat,
-            lon=lon,
+            **corner,
             rotation=rotation,
             field_capacity=field_capacity,
             wilting_point=wilting_point,

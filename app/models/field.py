@@ -2,11 +2,10 @@ from __future__ import annotations
 
 from datetime import datetime
 
-from sqlalchemy import Float, Integer, String, Text
+from sqlalchemy import Boolean, Float, Integer, String, Text, true
 from sqlalchemy.orm import Mapped, mapped_column
 
 from app.db import Base, UTCDateTime, utcnow
-from app.schemas.common import DEFAULT_LAT, DEFAULT_LON
 
 
 class Field(Base):
@@ -30,9 +29,6 @@ class Field(Base):
     #: counts edits of what plans depend on (cell size, corner, rotation, soil): a plan
     #: records the revision it was made for (`services.fields.update`)
     revision: Mapped[int] = mapped_column(Integer, default=1, server_default="1")
+    #: whether the corner was given; false: the field sits at the demo location
+    located: Mapped[bool] = mapped_column(Boolean, default=True, server_default=true())
     created_at: Mapped[datetime] = mapped_column(UTCDateTime(), default=utcnow)
-
-    @property
-    def located(self) -> bool:
-        """False while the field sits at the demo location (the API's default corner)."""
-        return (self.lat, self.lon) != (DEFAULT_LAT, DEFAULT_LON)

@@ -32,12 +32,21 @@ def _check_size(grid: FieldGrid) -> None:
 
 
 def _store(session: Session, meta: FieldBase, grid: FieldGrid) -> Field:
+    """``meta`` without a latitude or longitude of its own (not in ``model_fields_set``)
+    sits at the demo location, and the field says so (``located``)."""
     _check_size(grid)
+    located = {"lat", "lon"} <= meta.model_fields_set
     rows, cols = grid.shape
     # The map's own start and target stay in its text, as S and T (ground underneath).
     marks = {cell: mark for cell, mark in ((grid.start, "S"), (grid.target, "T")) if cell}
     terrain = grid.to_text(marks)
-    field = Field(rows=rows, cols=cols, terrain=terrain, **meta.model_dump(exclude={"grid"}))
+    field = Field(
+        rows=rows,
+        cols=cols,
+        terrain=terrain,
+        located=located,
+        **meta.model_dump(exclude={"grid"}),
+    )
     session.add(field)
     session.flush()
     return field

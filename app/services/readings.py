@@ -42,14 +42,17 @@ def _rows_for(field: Field, items: Sequence[ReadingCreate], where: Sequence[str]
     lon = np.array([r.lon for r in items])
     rows, cols = georef_of(field).latlon_to_cell(lat, lon)
     out = []
+    problems = []
     for k, item in enumerate(items):
         if not (0 <= rows[k] < field.rows and 0 <= cols[k] < field.cols):
-            raise InvalidInput(
+            problems.append(
                 f"{where[k]}: point ({item.lat}, {item.lon}) is outside field {field.id} "
                 f"({field.rows}x{field.cols} cells of {field.cell_size:g} m)"
             )
+            continue
         if item.kind == "drought" and item.value > 1:
-            raise InvalidInput(f"{where[k]}: a drought index must be in [0, 1], got {item.value}")
+            problems.append(f"{where[k]}: a drought index must be in [0, 1], got {item.value}")
+            continue
         out.append(
             Reading(
                 field_id=field.id,
@@ -64,6 +67,8 @@ def _rows_for(field: Field, items: Sequence[ReadingCreate], where: Sequence[str]
                 drought=drought_index(item.kind, item.value, field),
             )
         )
+    if problems:
+        raise InvalidInput(listed(problems, "bad reading"))
     return out
 
 
@@ -108,10 +113,15 @@ def decode_csv(data: bytes, filename: str) -> tuple[list[ReadingCreate], list[st
     return parse_csv(text)
 
 
+#: At most this many bad lines are listed in one error (and how many more there are).
+MAX_LISTED = 20
+
+
 def parse_csv(text: str) -> tuple[list[ReadingCreate], list[str]]:
     """Readings from CSV with a header naming at least ``CSV_COLUMNS`` (kind optional).
 
-    At most ``MAX_CSV_ROWS`` rows, as in a JSON batch."""
+    At most ``MAX_CSV_ROWS`` rows, as in a JSON batch. Every bad line is reported (the
+    first `MAX_LISTED`, and how many more), so a file is mended in one go."""
     reader = csv.DictReader(io.StringIO(text))
     header = [h.strip() for h in (reader.fieldnames or [])]
     missing = [c for c in CSV_COLUMNS if c not in header and c != "kind"]
@@ -120,14 +130,16 @@ def parse_csv(text: str) -> tuple[list[ReadingCreate], list[str]]:
     reader.fieldnames = header
     items: list[ReadingCreate] = []
     where: list[str] = []
+    problems: list[str] = []
     for row in _rows(reader):
         line = reader.line_num
-        if len(items) == MAX_CSV_ROWS:
+        if len(items) + len(problems) == MAX_CSV_ROWS:
             raise InvalidInput(
                 f"line {line}: the CSV has more than {MAX_CSV_ROWS} readings; split the file"
             )
         if None in row or any(row.get(c) is None for c in header):
-            raise InvalidInput(f"line {line}: expected {len(header)} columns")
+            problems.append(f"line {line}: expected {len(header)} columns")
+            continue
         try:
             items.append(
                 ReadingCreate.model_validate_strings(
@@ -135,13 +147,49 @@ def parse_csv(text: str) -> tuple[list[ReadingCreate], list[str]]:
                 )
             )
         except ValidationError as exc:
-            first = exc.errors()[0]
-            column = first["loc"][0] if first["loc"] else "row"
-            raise InvalidInput(f"line {line}: {column}: {first['msg']}") from None
+            problems.append(f"line {line}: " + "; ".join(_plain(e) for e in exc.errors()))
+            continue
         where.append(f"line {line}")
+    if problems:
+        raise InvalidInput(listed(problems, "bad line"))
     if not items:
         raise InvalidInput("the CSV has no readings below its header")
     return items, where
+
+
+def listed(problems: Sequence[str], what: str) -> str:
+    """``problems`` as one message: how many, the first `MAX_LISTED`, and how many more."""
+    n = len(problems)
+    head = f"{n} {what}{'s' if n > 1 else ''}, nothing was stored: " if n > 1 else ""
+    more = f"; and {n - MAX_LISTED} more" if n > MAX_LISTED else ""
+    return head + "; ".join(problems[:MAX_LISTED]) + more
+
+
+#: pydantic's error types in an operator's words (the column is named before them).
+_PLAIN = {
+    "datetime_from_date_parsing": "is not a date and time (write it like 2026-06-01T08:00:00Z)",
+    "datetime_parsing": "is not a date and time (write it like 2026-06-01T08:00:00Z)",
+    "datetime_type": "is not a date and time (write it like 2026-06-01T08:00:00Z)",
+    "timezone_aware": "needs its time zone (end it with Z for UTC, or like +02:00)",
+    "float_parsing": "is not a number",
+    "float_type": "is not a number",
+    "finite_number": "is not a finite number",
+    "missing": "is empty",
+    "string_too_long": "is too long",
+    "string_too_short": "is empty",
+}
+
+
+def _plain(error: Any) -> str:
+    column = str(error["loc"][0]) if error["loc"] else "the line"
+    given = f" ({error['input']!r})" if isinstance(error.get("input"), str) else ""
+    words = _PLAIN.get(error["type"])
+    if error["type"] == "value_error":  # our own validators' words, without pydantic's prefix
+        return f"{column}{given}: {error['ctx']['error']}"
+    if words is None:  # ranges and choices: pydantic's own words say them plainly enough
+        msg = error["msg"]
+        return f"{column}{given}: {msg[:1].lower()}{msg[1:]}"
+    return f"{column}{given} {words}"
 
 
 def _rows(reader: csv.DictReader[str]) -> Iterator[dict[str, str]]:

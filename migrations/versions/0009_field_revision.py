@@ -1,5 +1,5 @@
-"""each field's revision: edits to its cell size, corner, rotation or soil count up, so a
-plan says which version of the field it was made for
+"""each field's revision (edits to its cell size, corner, rotation or soil count up, so a
+plan says which version of the field it was made for), and whether its corner was given
 
 Revision ID: 0009
 Revises: 0008
@@ -20,8 +20,20 @@ depends_on = None
 def upgrade() -> None:
     with op.batch_alter_table("field") as batch:
         batch.add_column(sa.Column("revision", sa.Integer(), nullable=False, server_default="1"))
+        batch.add_column(
+            sa.Column("located", sa.Boolean(), nullable=False, server_default=sa.true())
+        )
+    # Fields made before: a corner at the API's default was, as far as anyone can tell, not
+    # given (the demo location of app.schemas.common).
+    field = sa.table("field", sa.column("located"), sa.column("lat"), sa.column("lon"))
+    op.execute(
+        field.update()
+        .where(field.c.lat == 20.0586, field.c.lon == 110.3238)
+        .values(located=sa.false())
+    )
 
 
 def downgrade() -> None:
     with op.batch_alter_table("field") as batch:
+        batch.drop_column("located")
         batch.drop_column("revision")

@@ -112,8 +112,29 @@ def test_csv_with_a_broken_line_stores_nothing_and_names_it(client: TestClient) 
         f"/api/fields/{f['id']}/readings/csv", files={"file": ("r.csv", csv_text(f, 30, broken=17))}
     )
     assert r.status_code == 422
-    assert r.json()["detail"].startswith("line 17: lat:"), r.json()
+    assert r.json()["detail"] == "line 17: lat ('not-a-number') is not a number", r.json()
     assert client.get(f"/api/fields/{f['id']}/readings").json()["items"] == []
+    # Every bad line is listed, in plain words, and still nothing is stored.
+    lines = csv_text(f, 5).splitlines()
+    lines[2] = lines[2].replace("2026-06-", "2026-6-")  # a date written by hand
+    lines[4] = lines[4].rsplit(",", 2)[0] + ",wet,drought"
+    lines.append("s9,2026-06-01T00:00:00Z,0.0,0.0,0.5,drought")  # far from the field
+    r = client.post(
+        f"/api/fields/{f['id']}/readings/csv", files={"file": ("r.csv", "\n".join(lines))}
+    )
+    detail = r.json()["detail"]
+    assert r.status_code == 422 and detail.startswith("2 bad lines, nothing was stored: "), detail
+    assert "line 3: measured_at ('2026-6-02T06:00:00+02:00'): expected an ISO 8601" in detail
+    assert "line 5: value ('wet') is not a number" in detail
+    assert client.get(f"/api/fields/{f['id']}/readings").json()["items"] == []
+    # Once the lines parse, readings off the field are listed too.
+    del lines[2], lines[3]
+    r = client.post(
+        f"/api/fields/{f['id']}/readings/csv", files={"file": ("r.csv", "\n".join(lines))}
+    )
+    assert (
+        r.status_code == 422 and "line 5: point (0.0, 0.0) is outside field" in r.json()["detail"]
+    )
     short = "sensor_id,measured_at,lat,lon,value,kind\ns1,2026-06-01T00:00:00Z,20.0\n"
     r = client.post(f"/api/fields/{f['id']}/readings/csv", files={"file": ("r.csv", short)})
     assert r.status_code == 422 and "line 2: expected 6 columns" in r.json()["detail"]

@@ -311,6 +311,7 @@ def test_tablet_layout_and_keyboard(browser: Any, stack: dict[str, Any]) -> None
     assert errors == []
 
 
+@pytest.mark.allow_status(422)
 def test_readings_layers_and_hover(page: Any, stack: dict[str, Any], tmp_path: Path) -> None:
     from planner import GeoReference
 
@@ -329,10 +330,21 @@ def test_readings_layers_and_hover(page: Any, stack: dict[str, Any], tmp_path: P
             value = 0.2 * day + 0.1 * k
             lines.append(f"probe-{k},2026-06-0{day}T08:00:00Z,{lat[0]},{lon[0]},{value},drought")
     csv = tmp_path / "readings.csv"
+    # A file with two bad lines: both are listed beside the form, and nothing is stored.
+    bad = [*lines[:2], "probe-x,yesterday,20.05,110.32,0.5,drought", *lines[2:], "p,2026-06-01,x"]
+    csv.write_text("\n".join(bad) + "\n")
+    page.set_input_files("#csv-file", str(csv))
+    page.click("#csv-form button[type=submit]")
+    page.wait_for_selector("#csv-error:not(:empty)")
+    error = page.text_content("#csv-error")
+    assert error.startswith("2 bad lines, nothing was stored: line 3: measured_at"), error
+    assert "line 12: expected 6 columns" in error
     csv.write_text("\n".join(lines) + "\n")
     page.set_input_files("#csv-file", str(csv))
     page.click("#csv-form button[type=submit]")
     page.wait_for_function("document.getElementById('latest-readings').rows.length === 4")
+    assert page.text_content("#csv-state") == "Stored 9 readings."
+    assert page.text_content("#csv-error") == ""
     latest = page.text_content("#latest-readings")
     assert "probe-0" in latest and "(5, 9)" in latest and "0.70" in latest  # day 3 of probe-0
     page.wait_for_selector("#sensor-plot canvas")
@@ -533,3 +545,98 @@ def test_the_water_given_layer_and_its_days(
     )
     after = off_route()  # the layer is gone (give or take the rover's mark nearby)
     assert max(abs(a - b) for a, b in zip(after, before, strict=True)) < 10, (after, before)
+
+
+@pytest.mark.allow_status(422)
+def test_a_marked_map_a_correction_and_a_fair_comparison(
+    page: Any, stack: dict[str, Any], tmp_path: Path
+) -> None:
+    """A map file's S and T fill the plan form; the field is corrected in place; plans
+    are compared only with one made from the same ends, rounds and history, named."""
+    page.goto("/")
+    marked = [row[:2] + "S" + row[3:] if k == 0 else row for k, row in enumerate(FARM)]
+    marked[7] = marked[7][:15] + "T" + marked[7][16:]
+    path = tmp_path / "marked.txt"
+    path.write_text("\n".join(marked) + "\n")
+    open_upload(page)
+    page.set_input_files("#upload-file", str(path))
+    page.fill("#upload-form input[name=name]", "Marked plot")
+    page.fill("#upload-form input[name=lat]", str(FIELD_LAT))
+    page.fill("#upload-form input[name=lon]", str(FIELD_LON))
+    page.click("#upload-form button[type=submit]")
+    page.wait_for_function(
+        "document.getElementById('field-title').textContent.startsWith('Marked plot')"
+    )
+    assert "demo location" not in page.text_content("#field-title")
+    assert page.input_value("#plan-form input[name=start]") == "0,2"
+    assert page.input_value("#plan-form input[name=target]") == "7,15"
+
+    # Correct the cell size: saved in place, and the page says what it means for plans.
+    page.click("#edit-panel summary")
+    assert page.input_value("#edit-form input[name=cell_size]") == "1"
+    page.fill("#edit-form input[name=cell_size]", "2")
+    page.click("#edit-form button[type=submit]")
+    page.wait_for_function("document.getElementById('edit-state').textContent.includes('Saved')")
+    assert "plan again" in page.text_content("#edit-state")
+    assert "cells of 2 m" in page.text_content("#field-title")
+    # A wrong pair of soil values is refused beside the form, in its words.
+    page.fill("#edit-form input[name=wilting_point]", "50")
+    page.click("#edit-form button[type=submit]")
+    page.wait_for_function(
+        "document.getElementById('edit-state').textContent.includes('below field_capacity')"
+    )
+
+    # Three plans: Bayesian and classic alike, and a Bayesian one to another target.
+    field_id = page.evaluate("document.querySelector('#field-list [aria-current=true]').dataset.id")
+    auth = {"Authorization": f"Bearer {TOKEN}"}
+    ids = []
+    for algorithm, target in [("bayes", [7, 15]), ("classic", [7, 15]), ("bayes", [3, 15])]:
+        body = {"start": [0, 2], "target": target, "algorithm": algorithm, "rounds": 1,
+                "colony": {"ants": 10, "iterations": 10}}  # fmt: off
+        r = httpx.post(f"{stack['url']}/api/fields/{field_id}/plans", json=body, headers=auth)
+        ids.append(r.json()["id"])
+        job = r.json()["job"]["id"]
+        for _ in range(600):
+            if httpx.get(f"{stack['url']}/api/jobs/{job}").json()["state"] == "done":
+                break
+            page.wait_for_timeout(100)
+    page.reload()
+    page.click(f"#field-list li[data-id='{field_id}'] button")
+    page.wait_for_function(f"document.getElementById('plan-select').value === '{ids[2]}'")
+    page.wait_for_function(
+        "document.getElementById('compare').textContent.startsWith('No classic')"
+    )
+    page.select_option("#plan-select", str(ids[0]))
+    page.wait_for_selector("#compare caption", state="attached")
+    caption = page.text_content("#compare caption")
+    assert caption.startswith(f"Plan #{ids[0]} (Bayesian) beside plan #{ids[1]} (classic)")
+    assert "from (0,2) to (7,15), 1 round(s), both made from 0 cruise(s)" in caption
+    shot(page, "comparison")
+
+
+def test_an_image_map_takes_rows_and_columns(
+    page: Any, stack: dict[str, Any], tmp_path: Path
+) -> None:
+    from PIL import Image
+
+    from planner import TERRAIN_COLOURS
+
+    classes = np.array([[4, 2, 2], [0, 3, 2]])  # ground, crop, crop / obstacle, water, crop
+    pixels = TERRAIN_COLOURS[classes.repeat(40, 0).repeat(40, 1)].astype(np.uint8)
+    path = tmp_path / "photo.png"
+    Image.fromarray(pixels, "RGB").save(path)
+    page.goto("/")
+    open_upload(page)
+    page.set_input_files("#upload-file", str(path))
+    page.wait_for_function(
+        "document.getElementById('upload-preview').textContent.includes('80 x 120 pixels')"
+    )
+    assert page.is_visible("#upload-form input[name=rows]")
+    page.fill("#upload-form input[name=name]", "Photo plot")
+    page.fill("#upload-form input[name=rows]", "2")
+    page.fill("#upload-form input[name=cols]", "3")
+    page.click("#upload-form button[type=submit]")
+    page.wait_for_function(
+        "document.getElementById('field-title').textContent.startsWith('Photo plot: 2x3 cells')"
+    )
+    assert "demo location" in page.text_content("#field-title")  # no corner was given

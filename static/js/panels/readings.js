@@ -65,13 +65,14 @@ async function loadReadings() {
 async function uploadCsv(e) {
   e.preventDefault();
   say($("csv-error"));
+  $("csv-state").textContent = "";
   const form = new FormData();
   form.append("file", $("csv-file").files[0]);
   try {
     const stored = await api(`/fields/${state.field.id}/readings/csv`, { method: "POST", form });
     $("csv-error").textContent = "";
     await Promise.all([loadReadings(), loadDrought()]);
-    $("hover").textContent = `Stored ${stored.stored} readings.`;
+    $("csv-state").textContent = `Stored ${stored.stored} readings.`;
   } catch (err) {
     say($("csv-error"), err);
   }

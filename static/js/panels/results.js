@@ -28,12 +28,11 @@ async function loadPlans(selectId) {
     map.layers.routes = [];
     map.layers.drive = null;
     map.setLayer("water", null);
-    for (const id of ["metrics", "convergence", "downloads", "round-select"]) $(id).textContent = "";
+    for (const id of ["metrics", "convergence", "downloads", "round-select", "compare"]) $(id).textContent = "";
     $("metrics").textContent = "No finished plan for this field yet.";
     $("upload-mission").disabled = true;
     emit("round");
   }
-  compare(done);
 }
 
 async function showPlan(id) {
@@ -48,6 +47,7 @@ async function showPlan(id) {
   map.marks.start = plan.start;
   map.marks.target = plan.target;
   showRound();
+  compare(plan);
 }
 
 function showRound() {
@@ -56,6 +56,11 @@ function showRound() {
   $("upload-mission").disabled = !results || Boolean(state.rover?.recording);
   emit("round");
   if (!results) {
+    // A cancelled or failed plan has no routes: the map must not keep another plan's.
+    map.layers.routes = [];
+    map.layers.drive = null;
+    map.setLayer("water", null);
+    for (const id of ["convergence", "downloads"]) $(id).textContent = "";
     $("metrics").textContent = plan ? `Plan #${plan.id} is ${plan.status}.` : "";
     return;
   }
@@ -113,26 +118,45 @@ function driveRows(r) {
   return [["rover drives", `${d.metres.toFixed(0)} m, about ${minutes} min, ${d.litres.toFixed(1)} litres, ${r.refills} refill trip(s)`]];
 }
 
-function compare(done) {
+/** Plans whose results can stand side by side: same ends, rounds, continuation, and made
+ * from the same field revision, cruises and readings (their `params.history`). */
+function comparable(a, b) {
+  const same = (x, y) => JSON.stringify(x) === JSON.stringify(y);
+  return a.params.history && same(a.start, b.start) && same(a.target, b.target) && a.rounds === b.rounds &&
+    a.params.continuation === b.params.continuation && same(a.params.history, b.params.history);
+}
+
+const ALGORITHM = { bayes: "Bayesian", classic: "classic" };
+
+function compare(plan) {
   const box = $("compare");
-  const last = (alg) => done.filter((p) => p.algorithm === alg).at(-1);
-  const bayes = last("bayes"), classic = last("classic");
   box.textContent = "";
-  if (!bayes || !classic) return;
   const wanted = ask("compare");
-  Promise.all([api(`/plans/${bayes.id}`), api(`/plans/${classic.id}`)]).then(([b, c]) => {
+  if (!plan?.results) return;
+  const other = state.plans.filter((p) => p.status === "done" && p.algorithm !== plan.algorithm && comparable(plan, p)).at(-1);
+  if (!other) {
+    const them = plan.algorithm === "bayes" ? "classic" : "Bayesian";
+    box.textContent = `No ${them} plan with this plan's start, target, rounds and history to compare with: plan one with the ${them} colony to see them side by side.`;
+    return;
+  }
+  api(`/plans/${other.id}`).then((o) => {
     if (!wanted()) return;
-    const rounds = Math.min(b.results.length, c.results.length);
+    const h = plan.params.history;
     const table = document.createElement("table");
-    table.insertAdjacentHTML("beforeend", "<caption>Bayesian vs classic (same field)</caption><tr><th>round</th><th>length B / C</th><th>total coverage B / C</th></tr>");
-    for (let k = 0; k < rounds; k++) {
+    const caption = table.createCaption();
+    caption.textContent = `Plan #${plan.id} (${ALGORITHM[plan.algorithm]}) beside plan #${o.id} (${ALGORITHM[o.algorithm]}): ` +
+      `from (${plan.start}) to (${plan.target}), ${plan.rounds} round(s), both made from ${h.cruises} cruise(s) and ${h.readings} reading(s)`;
+    table.insertAdjacentHTML("beforeend", `<tr><th>round</th><th>route m, #${plan.id} / #${o.id}</th><th>litres</th><th>coverage in total</th></tr>`);
+    for (let k = 0; k < plan.rounds; k++) {
+      const a = plan.results[k], b = o.results[k];
       const tr = table.insertRow();
       tr.insertCell().textContent = k + 1;
-      tr.insertCell().textContent = `${b.results[k].length.toFixed(1)} / ${c.results[k].length.toFixed(1)}`;
-      tr.insertCell().textContent = `${(100 * b.results[k].total_coverage).toFixed(1)} % / ${(100 * c.results[k].total_coverage).toFixed(1)} %`;
+      tr.insertCell().textContent = `${a.length_m.toFixed(1)} / ${b.length_m.toFixed(1)}`;
+      tr.insertCell().textContent = `${a.litres.toFixed(1)} / ${b.litres.toFixed(1)}`;
+      tr.insertCell().textContent = `${(100 * a.total_coverage).toFixed(1)} % / ${(100 * b.total_coverage).toFixed(1)} %`;
     }
     box.append(table);
-  }).catch((err) => { box.textContent = err.message; });
+  }).catch((err) => { if (wanted()) box.textContent = err.message; });
 }
 
 export function init(mapView) {
