@@ -282,7 +282,7 @@ def test_a_map_files_start_and_target_come_with_the_field(client: TestClient) ->
     plain = make_field(client)
     assert plain["start"] is None and plain["target"] is None
     # A field at the API's default corner says so: the dashboard flags it.
-    assert plain["located"] is False and make_field(client, lat=52.0)["located"] is True
+    assert plain["located"] is False and make_field(client, lat=52.0, lon=5.0)["located"] is True
 
 
 def test_correcting_a_field_keeps_its_history_and_places_readings_again(

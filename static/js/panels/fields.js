@@ -45,10 +45,13 @@ async function selectField(id) {
   }
 }
 
+/** What "Correct this field" can change (`PATCH /api/fields/{id}`). */
+const CORRECTABLE = ["name", "cell_size", "lat", "lon", "rotation", "field_capacity", "wilting_point", "dry_rate_per_day"];
+
 /** The correction form holds the selected field's values. */
 function fillCorrection(field) {
   const f = $("edit-form").elements;
-  for (const name of ["name", "cell_size", "lat", "lon", "rotation", "field_capacity", "wilting_point", "dry_rate_per_day"]) {
+  for (const name of CORRECTABLE) {
     f[name].value = field[name];
   }
   $("edit-form").hidden = false;
@@ -60,7 +63,7 @@ async function correct(e) {
   const f = e.target.elements, field = state.field;
   say($("edit-state"));
   const changes = {};
-  for (const name of ["name", "cell_size", "lat", "lon", "rotation", "field_capacity", "wilting_point", "dry_rate_per_day"]) {
+  for (const name of CORRECTABLE) {
     const value = name === "name" ? f[name].value : Number(f[name].value);
     if (value !== field[name]) changes[name] = value;
   }
