@@ -133,6 +133,8 @@ def update(*, session: Session, field_id: int, changes: dict[str, Any]) -> Field
     revised = any(k in REVISING and changes[k] != getattr(field, k) for k in changes)
     for key, value in changes.items():
         setattr(field, key, value)
+    if "lat" in changes or "lon" in changes:
+        field.located = True  # a corner given now is a corner given
     if revised:
         # Imported here: the readings service places points with this module's georef_of.
         from app.services import readings

@@ -283,6 +283,8 @@ def test_a_map_files_start_and_target_come_with_the_field(client: TestClient) ->
     assert plain["start"] is None and plain["target"] is None
     # A field at the API's default corner says so: the dashboard flags it.
     assert plain["located"] is False and make_field(client, lat=52.0, lon=5.0)["located"] is True
+    placed = client.patch(f"/api/fields/{plain['id']}", json={"lat": 52.0, "lon": 5.0}).json()
+    assert placed["located"] is True and placed["revision"] == 2
 
 
 def test_correcting_a_field_keeps_its_history_and_places_readings_again(
