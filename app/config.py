@@ -72,6 +72,10 @@ class Settings(BaseSettings):
     job_timeout_s: float = Field(default=3600.0, gt=0)
     job_memory_mb: float = Field(default=2048.0, gt=0)
     progress_interval_s: float = Field(default=0.25, gt=0, le=10)
+    #: the dashboard's basemap tiles, e.g. ``https://tile.openstreetmap.org/{z}/{x}/{y}.png``
+    #: (respect the provider's terms); empty: no tiles, the page needs no internet
+    tile_url: str = Field(default="", pattern=r"^$|^https?://\S*\{z\}\S*\{x\}\S*\{y\}\S*$")
+    tile_attribution: str = Field(default="", max_length=500)
 
     @property
     def sqlalchemy_url(self) -> str:

@@ -4,6 +4,7 @@ from fastapi import APIRouter
 
 from app.api import (
     campaigns,
+    config,
     cruises,
     fields,
     jobs,
@@ -29,5 +30,6 @@ for module in (
     campaigns,
     seasons,
     token,
+    config,
 ):
     api_router.include_router(module.router)

@@ -1,6 +1,7 @@
 // The operator's dashboard: one map and the panels around it (static/js/panels), which
 // share the store (store.js) and speak to each other only through its page events.
-import { say } from "./api.js";
+import { api, say } from "./api.js";
+import { BaseMap } from "./basemap.js";
 import { LEGEND, MapView } from "./map.js";
 import * as campaigns from "./panels/campaigns.js";
 import * as cruises from "./panels/cruises.js";
@@ -14,6 +15,22 @@ import { $ } from "./store.js";
 
 const map = new MapView($("map"), { onHover: readings.showHover, onClick: planning.pickCell });
 window.fieldantMap = map; // for the browser tests: map.cellCenter(r, c)
+const basemap = new BaseMap($("basemap"), $("basemap-note"), map);
+window.fieldantBasemap = basemap;
+map.onDraw = () => basemap.sync();
+$("layer-basemap").addEventListener("change", async (e) => {
+  // The canvas is the working map (clicks, hover); the basemap shows where it all lies.
+  $("map").hidden = e.target.checked;
+  if (!e.target.checked) {
+    basemap.close();
+    return;
+  }
+  try {
+    await basemap.open(await api("/config"));
+  } catch (err) {
+    say($("map-error"), err);
+  }
+});
 
 for (const name of ["drought", "visits", "sensors", "water", "given"]) {
   $(`layer-${name}`).addEventListener("change", (e) => {
@@ -28,9 +45,9 @@ for (const { name, css } of LEGEND) {
   item.append(swatch, name);
   $("legend").append(item);
 }
-$("zoom-in").addEventListener("click", () => map.zoom(1.25));
-$("zoom-out").addEventListener("click", () => map.zoom(0.8));
-$("zoom-fit").addEventListener("click", () => map.fit());
+$("zoom-in").addEventListener("click", () => (basemap.shown ? basemap.map.zoomIn() : map.zoom(1.25)));
+$("zoom-out").addEventListener("click", () => (basemap.shown ? basemap.map.zoomOut() : map.zoom(0.8)));
+$("zoom-fit").addEventListener("click", () => (basemap.shown ? basemap.fit() : map.fit()));
 
 for (const panel of [fields, readings, planning, results, cruises, rover, campaigns, seasons]) panel.init(map);
 

@@ -211,6 +211,7 @@ export class MapView {
   }
 
   draw() {
+    this.onDraw?.(); // the basemap, when shown, follows what is drawn here
     const { ctx, canvas } = this;
     ctx.setTransform(1, 0, 0, 1, 0, 0);
     ctx.fillStyle = "#eceeed";

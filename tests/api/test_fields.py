@@ -13,7 +13,7 @@ from app.main import create_app
 from planner import TERRAIN_COLOURS, GeoReference
 from tests.waiting import wait_job
 
-from .helpers import FARM, TOKEN, make_field
+from .helpers import FARM, TOKEN, client_for, make_field
 from .test_plans import submit
 
 
@@ -343,3 +343,12 @@ def test_a_correction_that_would_lose_readings_changes_nothing(client: TestClien
 def readings_of(client: TestClient, field_id: int) -> list[dict[str, Any]]:
     items: list[dict[str, Any]] = client.get(f"/api/fields/{field_id}/readings").json()["items"]
     return items
+
+
+def test_no_basemap_tiles_unless_configured(client: TestClient, settings: Settings) -> None:
+    assert client.get("/api/config").json() == {"tile_url": "", "tile_attribution": ""}
+    url = "https://tiles.example/{z}/{x}/{y}.png"
+    with client_for(settings, tile_url=url, tile_attribution="(c) them") as other:
+        assert other.get("/api/config").json() == {"tile_url": url, "tile_attribution": "(c) them"}
+    with pytest.raises(ValueError, match="tile_url"):
+        Settings(tile_url="https://tiles.example/map.png")  # no {z}/{x}/{y}: refused

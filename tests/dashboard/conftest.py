@@ -67,6 +67,45 @@ class ThreadedServer:
         self.sock.close()
 
 
+class TileServer:
+    """Basemap tiles on 127.0.0.1: one plain PNG for every path, and the paths asked for."""
+
+    def __init__(self) -> None:
+        import io
+        from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
+
+        from PIL import Image
+
+        png = io.BytesIO()
+        Image.new("RGB", (256, 256), (222, 214, 190)).save(png, format="PNG")
+        body, asked = png.getvalue(), []
+        self.asked: list[str] = asked
+
+        class Tiles(BaseHTTPRequestHandler):
+            def do_GET(self) -> None:  # noqa: N802 (http.server's name)
+                asked.append(self.path)
+                self.send_response(200)
+                self.send_header("Content-Type", "image/png")
+                self.send_header("Content-Length", str(len(body)))
+                self.end_headers()
+                self.wfile.write(body)
+
+            def log_message(self, *_: object) -> None:
+                pass
+
+        self.server = ThreadingHTTPServer(("127.0.0.1", 0), Tiles)
+        self.url = f"http://127.0.0.1:{self.server.server_port}/{{z}}/{{x}}/{{y}}.png"
+        self.thread = threading.Thread(target=self.server.serve_forever, daemon=True)
+
+    def __enter__(self) -> TileServer:
+        self.thread.start()
+        return self
+
+    def __exit__(self, *_: object) -> None:
+        self.server.shutdown()
+        self.server.server_close()
+
+
 @pytest.fixture(scope="module")
 def stack(tmp_path_factory: pytest.TempPathFactory) -> Iterator[dict[str, Any]]:
     data = tmp_path_factory.mktemp("dashboard")
@@ -83,10 +122,12 @@ def stack(tmp_path_factory: pytest.TempPathFactory) -> Iterator[dict[str, Any]]:
     )
     lat, lon = GeoReference(FIELD_LAT, FIELD_LON, 1.0).cell_to_latlon([START[0]], [START[1]])
     with (
+        TileServer() as tiles,
         sim_rover("--home", f"{lat[0]},{lon[0]}", "--heading", "135", speedup=25, port=port),
-        ThreadedServer(settings) as server,
+        ThreadedServer(settings.model_copy(update={"tile_url": tiles.url})) as server,
+        httpx.Client(base_url=server.url) as http,
     ):
-        yield {"url": server.url, "data": data}
+        yield {"url": server.url, "data": data, "tiles": tiles, "http": http}
 
 
 @pytest.fixture(scope="module")

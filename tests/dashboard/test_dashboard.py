@@ -13,6 +13,7 @@ import pytest
 
 from planner import GeoReference
 from tests.data import FARM, FARM_TARGET
+from tests.waiting import wait_job
 
 from .conftest import FIELD_LAT, FIELD_LON, START, TOKEN, shot
 
@@ -591,15 +592,12 @@ def test_a_marked_map_a_correction_and_a_fair_comparison(
     auth = {"Authorization": f"Bearer {TOKEN}"}
     ids = []
     for algorithm, target in [("bayes", [7, 15]), ("classic", [7, 15]), ("bayes", [3, 15])]:
-        body = {"start": [0, 2], "target": target, "algorithm": algorithm, "rounds": 1,
-                "colony": {"ants": 10, "iterations": 10}}  # fmt: off
+        colony = {"ants": 10, "iterations": 10}
+        body = {"start": [0, 2], "target": target, "algorithm": algorithm, "rounds": 1}
+        body["colony"] = colony
         r = httpx.post(f"{stack['url']}/api/fields/{field_id}/plans", json=body, headers=auth)
         ids.append(r.json()["id"])
-        job = r.json()["job"]["id"]
-        for _ in range(600):
-            if httpx.get(f"{stack['url']}/api/jobs/{job}").json()["state"] == "done":
-                break
-            page.wait_for_timeout(100)
+        assert wait_job(stack["http"], r.json()["job"]["id"])["state"] == "done"
     page.reload()
     page.click(f"#field-list li[data-id='{field_id}'] button")
     page.wait_for_function(f"document.getElementById('plan-select').value === '{ids[2]}'")
@@ -640,3 +638,44 @@ def test_an_image_map_takes_rows_and_columns(
         "document.getElementById('field-title').textContent.startsWith('Photo plot: 2x3 cells')"
     )
     assert "demo location" in page.text_content("#field-title")  # no corner was given
+
+
+def test_the_field_on_a_basemap_at_its_true_position(
+    page: Any, stack: dict[str, Any], tmp_path: Path
+) -> None:
+    """A rotated field on the basemap: its corners where the server's geo-reference puts
+    them, the route through its cells' centres, over tiles from the configured URL."""
+    auth = {"Authorization": f"Bearer {TOKEN}"}
+    body = {"name": "Turned plot", "grid": FARM, "lat": 20.0601, "lon": 110.3251, "rotation": 30}
+    field = httpx.post(f"{stack['url']}/api/fields", json=body, headers=auth).json()
+    colony = {"ants": 10, "iterations": 10}
+    plan = {"start": list(START), "target": list(TARGET), "rounds": 1, "colony": colony}
+    job = httpx.post(
+        f"{stack['url']}/api/fields/{field['id']}/plans", json=plan, headers=auth
+    ).json()
+    assert wait_job(stack["http"], job["job"]["id"])["state"] == "done"
+    page.goto("/")
+    page.click(f"#field-list li[data-id='{field['id']}'] button")
+    page.wait_for_function(f"document.getElementById('plan-select').value === '{job['id']}'")
+    page.wait_for_selector("#metrics tr")
+    asked = len(stack["tiles"].asked)
+    page.check("#layer-basemap")
+    page.wait_for_selector(".leaflet-tile-loaded")
+    assert page.is_hidden("#map") and page.text_content("#basemap-note") == ""
+    assert len(stack["tiles"].asked) > asked  # tiles come from the configured URL
+    # The corners: the server's geo-reference (cell centres count from 0; edges at -0.5).
+    g = GeoReference(field["lat"], field["lon"], field["cell_size"], field["rotation"])
+    rows, cols = len(FARM), len(FARM[0])
+    lat, lon = g.cell_to_latlon(
+        [-0.5, -0.5, rows - 0.5, rows - 0.5], [-0.5, cols - 0.5, cols - 0.5, -0.5]
+    )
+    drawn = np.array(page.evaluate("window.fieldantBasemap.corners()"))
+    assert np.abs(drawn - np.column_stack([lat, lon])).max() < 2e-7  # about 2 cm
+    # The rotation shows: the north-east corner lies south of the north-west one.
+    assert drawn[1, 0] < drawn[0, 0]
+    route = page.evaluate("window.fieldantBasemap.route.getLatLngs().map(p => [p.lat, p.lng])")
+    result = httpx.get(f"{stack['url']}/api/plans/{job['id']}").json()["results"][0]
+    assert np.abs(np.array(route) - np.array(result["latlon"])).max() < 2e-7
+    shot(page, "basemap")
+    page.uncheck("#layer-basemap")
+    assert page.is_visible("#map") and page.is_hidden("#basemap")

@@ -22,10 +22,16 @@ export async function loadFields(selectId) {
   if (!list.dataset.loaded) $("upload").open = fields.length === 0; // a first field; then out of the way
   list.dataset.loaded = "true";
   const id = selectId ?? state.field?.id ?? fields[0]?.id;
-  if (id !== undefined) await selectField(id);
+  if (id !== undefined) await selectField(id, { again: true });
 }
 
-async function selectField(id) {
+let selecting = null; // the field being (or last) selected
+
+/** Select field `id`; a click on the field already shown (or on its way) does nothing,
+ * unless `again` (after an upload or a correction) asks for its new state. */
+async function selectField(id, { again = false } = {}) {
+  if (!again && selecting === id) return;
+  selecting = id;
   say($("map-error"));
   const wanted = ask("field");
   try {
@@ -41,6 +47,7 @@ async function selectField(id) {
     $("field-title").textContent = `${field.name}: ${field.rows}x${field.cols} cells of ${field.cell_size} m${where}`;
     await loaded;
   } catch (err) {
+    selecting = null; // a click may try again
     say($("map-error"), err);
   }
 }
