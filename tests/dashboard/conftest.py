@@ -179,9 +179,18 @@ class PageWatch:
         )
 
 
+#: The two screens the dashboard is built for: an office screen and a tablet.
+SIZES = {"desktop": {"width": 1400, "height": 900}, "tablet": {"width": 820, "height": 1180}}
+
+
 @pytest.fixture
 def page(browser: Any, stack: dict[str, Any], request: pytest.FixtureRequest) -> Iterator[Any]:
-    context = browser.new_context(base_url=stack["url"], viewport={"width": 1400, "height": 900})
+    """A fresh page at 1400x900, or at ``request.param`` of `SIZES` (parametrize the test
+    with ``indirect=True`` to run it on both screens)."""
+    size = SIZES[getattr(request, "param", "desktop")]
+    context = browser.new_context(
+        base_url=stack["url"], viewport=size, has_touch=size["width"] < 1100
+    )
     context.add_init_script(f"localStorage.setItem('fieldant-token', '{TOKEN}')")
     page = context.new_page()
     allowed = set(getattr(request.node.get_closest_marker("allow_status"), "args", ()))
@@ -194,6 +203,8 @@ def page(browser: Any, stack: dict[str, Any], request: pytest.FixtureRequest) ->
 
 def shot(page: Any, name: str) -> Path:
     ARTIFACTS.mkdir(parents=True, exist_ok=True)
+    if page.viewport_size["width"] < 1100:
+        name += "-tablet"
     path = ARTIFACTS / f"{name}.png"
     page.screenshot(path=str(path), full_page=True)
     return path

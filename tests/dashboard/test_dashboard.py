@@ -55,7 +55,8 @@ def map_and_rover_in_view(page: Any) -> bool:
 
 
 def click_cell(page: Any, r: int, c: int) -> None:
-    page.locator("#map").scroll_into_view_if_needed()  # an operator scrolls to it first
+    page.evaluate("window.scrollTo(0, 0)")  # where an operator picks cells: the page's top
+    page.locator("#map").scroll_into_view_if_needed()
     x, y = page.evaluate(CELL_ON_SCREEN, [r, c])
     page.mouse.click(x, y)
 
@@ -161,8 +162,10 @@ def test_map_to_plan_to_rover_to_recorded_cruise(
     page.wait_for_function(
         "document.getElementById('rover-state').textContent.includes('MISSION')", timeout=20_000
     )
-    # One screen at 1400x900: the map and the rover's status in view together.
-    assert page.evaluate("document.scrollingElement.scrollHeight <= innerHeight")
+    # The map and the rover's status in view together: at 1400x900 on one screen, on a
+    # tablet with the map held at the top.
+    if page.viewport_size["width"] >= 1100:
+        assert page.evaluate("document.scrollingElement.scrollHeight <= innerHeight")
     assert map_and_rover_in_view(page)
     assert page.text_content("#rover-strip").startswith("Rover: #")  # under the map too
     before = page.evaluate("JSON.stringify(window.fieldantMap.layers.rover)")
@@ -313,6 +316,7 @@ def test_tablet_layout_and_keyboard(browser: Any, stack: dict[str, Any]) -> None
 
 
 @pytest.mark.allow_status(422)
+@pytest.mark.parametrize("page", ["desktop", "tablet"], indirect=True)
 def test_readings_layers_and_hover(page: Any, stack: dict[str, Any], tmp_path: Path) -> None:
     from planner import GeoReference
 
@@ -343,8 +347,9 @@ def test_readings_layers_and_hover(page: Any, stack: dict[str, Any], tmp_path: P
     csv.write_text("\n".join(lines) + "\n")
     page.set_input_files("#csv-file", str(csv))
     page.click("#csv-form button[type=submit]")
-    page.wait_for_function("document.getElementById('latest-readings').rows.length === 4")
+    page.wait_for_function("document.getElementById('csv-state').textContent !== ''")
     assert page.text_content("#csv-state") == "Stored 9 readings."
+    assert page.locator("#latest-readings tr").count() == 4
     assert page.text_content("#csv-error") == ""
     latest = page.text_content("#latest-readings")
     assert "probe-0" in latest and "(5, 9)" in latest and "0.70" in latest  # day 3 of probe-0
@@ -549,6 +554,7 @@ def test_the_water_given_layer_and_its_days(
 
 
 @pytest.mark.allow_status(422)
+@pytest.mark.parametrize("page", ["desktop", "tablet"], indirect=True)
 def test_a_marked_map_a_correction_and_a_fair_comparison(
     page: Any, stack: dict[str, Any], tmp_path: Path
 ) -> None:
@@ -612,6 +618,7 @@ def test_a_marked_map_a_correction_and_a_fair_comparison(
     shot(page, "comparison")
 
 
+@pytest.mark.parametrize("page", ["desktop", "tablet"], indirect=True)
 def test_an_image_map_takes_rows_and_columns(
     page: Any, stack: dict[str, Any], tmp_path: Path
 ) -> None:
@@ -640,6 +647,7 @@ def test_an_image_map_takes_rows_and_columns(
     assert "demo location" in page.text_content("#field-title")  # no corner was given
 
 
+@pytest.mark.parametrize("page", ["desktop", "tablet"], indirect=True)
 def test_the_field_on_a_basemap_at_its_true_position(
     page: Any, stack: dict[str, Any], tmp_path: Path
 ) -> None:
