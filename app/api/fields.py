@@ -20,14 +20,14 @@ router = APIRouter(prefix="/fields", tags=["fields"])
 
 
 def _detail(field: Field) -> FieldDetail:
-    start, target = fields.marks_of(field)
+    grid = fields.grid_of(field)  # parsed once: its counts and the S and T it marks
     return FieldDetail.model_validate(
         {
             **FieldRead.model_validate(field).model_dump(),
             "grid": field.terrain.split("\n"),
-            "start": start,
-            "target": target,
-            "counts": fields.counts(field),
+            "start": grid.start,
+            "target": grid.target,
+            "counts": fields.counts(grid),
             "locator": fields.locator_of(field),
         }
     )

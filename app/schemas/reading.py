@@ -72,7 +72,7 @@ class DroughtGrid(Read):
     basis: list[list[int]] = Field(description="index into basis_names, per cell")
     basis_names: list[str]
     estimate: list[list[float]] = Field(
-        description="best estimate of each cell's drought (the dose's mean), 0 off crop"
+        description="best estimate of each cell's drought (the dose's mean), 0 where not drivable"
     )
     measured_cells: int
     readings: int

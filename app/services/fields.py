@@ -113,6 +113,10 @@ def count(*, session: Session) -> int:
     return int(session.scalar(select(func.count(Field.id))) or 0)
 
 
+#: What plans depend on: editing any of these counts a field's revision up.
+REVISING = frozenset({"cell_size", "lat", "lon", "rotation", "field_capacity", "wilting_point"})
+
+
 def update(*, session: Session, field_id: int, changes: dict[str, Any]) -> Field:
     """Correct a field; ``changes`` maps `FieldUpdate`'s names to new values.
 
@@ -142,16 +146,6 @@ def update(*, session: Session, field_id: int, changes: dict[str, Any]) -> Field
         readings.place_again(session=session, field=field)
         field.revision += 1
     return field
-
-
-#: What plans depend on: editing any of these counts a field's revision up.
-REVISING = frozenset({"cell_size", "lat", "lon", "rotation", "field_capacity", "wilting_point"})
-
-
-def marks_of(field: Field) -> tuple[tuple[int, int] | None, tuple[int, int] | None]:
-    """The start and target the field's map file marked (S and T), if any."""
-    grid = grid_of(field)
-    return grid.start, grid.target
 
 
 def delete(*, session: Session, field_id: int, confirm: bool) -> None:
@@ -184,8 +178,8 @@ def _locator(georef: GeoReference, rows: int, cols: int) -> dict[str, float]:
     return dataclasses.asdict(georef.locator(rows / 2, cols / 2))
 
 
-def counts(field: Field) -> dict[str, int]:
-    grid = grid_of(field)
+def counts(grid: FieldGrid) -> dict[str, int]:
+    """Cells of each terrain class."""
     totals = np.bincount(grid.terrain.ravel(), minlength=len(TERRAIN_NAMES))
     return {name: int(n) for name, n in zip(TERRAIN_NAMES, totals, strict=True)}
 

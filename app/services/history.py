@@ -63,20 +63,22 @@ def snapshot(*, session: Session, field: Field) -> dict[str, int]:
     }
 
 
-def drought_map(*, session: Session, field: Field) -> tuple[NDArray[np.float64], FieldGrid]:
-    """The field's drought index now (docs/PLANNER.md section 2) and its grid."""
+def _state_now(*, session: Session, field: Field) -> tuple[FieldGrid, PlanParams, FieldState]:
     grid = grid_of(field)
     params = PlanParams()
-    state = field_state(session=session, field=field, grid=grid, params=params)
+    return grid, params, field_state(session=session, field=field, grid=grid, params=params)
+
+
+def drought_map(*, session: Session, field: Field) -> tuple[NDArray[np.float64], FieldGrid]:
+    """The field's drought index now (docs/PLANNER.md section 2) and its grid."""
+    grid, params, state = _state_now(session=session, field=field)
     return drought_grid(grid, state, params.idw_radius), grid
 
 
 def drought_report(*, session: Session, field: Field) -> DroughtGrid:
     """The drought index, where each value comes from (a reading, readings nearby, or
     assumed by the maximum-risk rule), and the best estimate the dose uses."""
-    grid = grid_of(field)
-    params = PlanParams()
-    state = field_state(session=session, field=field, grid=grid, params=params)
+    grid, params, state = _state_now(session=session, field=field)
     estimate = state.estimate(grid, EstimateParams(dry_rate_per_day=field.dry_rate_per_day))
     drought = drought_grid(grid, state, params.idw_radius)
     return DroughtGrid(

@@ -37,14 +37,23 @@ def drought_index(kind: str, value: float, field: Field) -> float:
     return float(min(max((fc - value) / (fc - wp), 0.0), 1.0))
 
 
-def _rows_for(field: Field, items: Sequence[ReadingCreate], where: Sequence[str]) -> list[Reading]:
-    lat = np.array([r.lat for r in items])
-    lon = np.array([r.lon for r in items])
+def _cells_of(
+    field: Field, points: Sequence[ReadingCreate] | Sequence[Reading]
+) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.bool_]]:
+    """The cell each point lies in on ``field``, and whether it lies on the field at all."""
+    lat = np.array([p.lat for p in points])
+    lon = np.array([p.lon for p in points])
     rows, cols = georef_of(field).latlon_to_cell(lat, lon)
+    inside = (rows >= 0) & (rows < field.rows) & (cols >= 0) & (cols < field.cols)
+    return rows, cols, inside
+
+
+def _rows_for(field: Field, items: Sequence[ReadingCreate], where: Sequence[str]) -> list[Reading]:
+    rows, cols, inside = _cells_of(field, items)
     out = []
     problems = []
     for k, item in enumerate(items):
-        if not (0 <= rows[k] < field.rows and 0 <= cols[k] < field.cols):
+        if not inside[k]:
             problems.append(
                 f"{where[k]}: point ({item.lat}, {item.lon}) is outside field {field.id} "
                 f"({field.rows}x{field.cols} cells of {field.cell_size:g} m)"
@@ -79,10 +88,8 @@ def place_again(*, session: Session, field: Field) -> None:
     stored = session.scalars(select(Reading).where(Reading.field_id == field.id)).all()
     if not stored:
         return
-    lat = np.array([r.lat for r in stored])
-    lon = np.array([r.lon for r in stored])
-    rows, cols = georef_of(field).latlon_to_cell(lat, lon)
-    outside = ~((rows >= 0) & (rows < field.rows) & (cols >= 0) & (cols < field.cols))
+    rows, cols, inside = _cells_of(field, stored)
+    outside = ~inside
     if outside.any():
         first = stored[int(np.argmax(outside))]
         raise Conflict(
@@ -96,7 +103,7 @@ def place_again(*, session: Session, field: Field) -> None:
 
 
 def add_batch(*, session: Session, field: Field, items: Sequence[ReadingCreate]) -> int:
-    """Store all readings or none; the error names the first bad one."""
+    """Store all readings or none; the error names every bad one (`listed`)."""
     rows = _rows_for(field, items, [f"readings[{k}]" for k in range(len(items))])
     session.add_all(rows)
     session.flush()
