@@ -49,6 +49,13 @@ $("zoom-in").addEventListener("click", () => (basemap.shown ? basemap.map.zoomIn
 $("zoom-out").addEventListener("click", () => (basemap.shown ? basemap.map.zoomOut() : map.zoom(0.8)));
 $("zoom-fit").addEventListener("click", () => (basemap.shown ? basemap.fit() : map.fit()));
 
+// On a tablet the map panel sticks to the top; anything scrolled to (a panel, a message)
+// must land below it, not under it: the browser keeps scroll-padding-top clear.
+new ResizeObserver(([entry]) => {
+  const sticky = getComputedStyle(entry.target).position === "sticky";
+  document.documentElement.style.setProperty("--sticky-map", sticky ? `${entry.target.offsetHeight}px` : "0px");
+}).observe($("map-panel"));
+
 for (const panel of [fields, readings, planning, results, cruises, rover, campaigns, seasons]) panel.init(map);
 
 fields.loadFields().catch((err) => say($("map-error"), err));

@@ -42,9 +42,14 @@ PIXEL_BESIDE_CENTRE = """([r, c]) => {
 
 
 # Whether an element is wholly inside the window (the page's own scrolling included).
+# Seen, not merely inside the window: each corner of the element is on screen and shows
+# the element itself, not something drawn over it (a sticky panel, a dialog).
 IN_VIEW = """(id) => {
-  const r = document.getElementById(id).getBoundingClientRect();
-  return r.top >= 0 && r.left >= 0 && r.bottom <= innerHeight && r.right <= innerWidth;
+  const el = document.getElementById(id), r = el.getBoundingClientRect();
+  if (r.top < 0 || r.left < 0 || r.bottom > innerHeight || r.right > innerWidth) return false;
+  const corners = [[r.left + 2, r.top + 2], [r.right - 2, r.top + 2],
+                   [r.left + 2, r.bottom - 2], [r.right - 2, r.bottom - 2]];
+  return corners.every(([x, y]) => el.contains(document.elementFromPoint(x, y)));
 }"""
 
 
