@@ -17,7 +17,7 @@ from numpy.typing import NDArray
 from planner import _kernels
 from planner.errors import ParameterError, PlanCancelled, SearchError
 from planner.grid import Cell, FieldGrid
-from planner.optimal import corridor_shortest_path
+from planner.optimal import corridor_shortest_path, shortest_path
 
 __all__ = ["ColonyParams", "ColonyResult", "Convergence", "Progress", "run_colony"]
 
@@ -33,9 +33,9 @@ class ColonyParams:
     iterations: int = 100
     alpha: float = 1.0
     beta: float = 1.0
-    q: float = 1.0
+    q: float = 0.02
     rho: float = 0.2
-    tau0: float = 1.0
+    tau0: float = 0.1
     tau_min: float = 0.01
     tau_max: float = 10.0
     elite: float = 10.0
@@ -124,6 +124,7 @@ def run_colony(
     spray_radius: int = 1,
     kappa: float = 0.0,
     max_moves: int | None = None,
+    optimal: float | None = None,
     callback: Progress | None = None,
 ) -> ColonyResult:
     """Run ``params.iterations`` iterations of ``params.ants`` ants from a fresh colony.
@@ -131,9 +132,15 @@ def run_colony(
     ``eta`` is the move weight table of `planner.factors.move_weights`; ``info`` the
     per-cell information an ant gathers (``l3*D + l4*max(W, 0)`` on crop cells). The
     caller has checked that ``target`` is reachable. An ant is lost after ``max_moves``
-    moves (default ``rows * cols``; `plan` passes `moves_allowed`).
+    moves (default ``rows * cols``; `plan` passes `moves_allowed`). ``optimal`` is the
+    shortest route's length in cells (found here when not given): an ant deposits
+    ``Q * optimal / J``, so pheromone has one scale on every field size (docs/PLANNER.md
+    section 5).
     """
     began = time.perf_counter()
+    if optimal is None:
+        optimal, _ = shortest_path(field, start, target)
+    unit = params.q * optimal
     rows, cols = field.shape
     n = rows * cols
     nb = field.neighbours()
@@ -202,7 +209,7 @@ def run_colony(
             paths[ib, : flat.size] = flat
             sizes[ib], lengths[ib], gains[ib] = flat.size, length, gain
             costs[ib] = length * (1.0 - share * gain)
-            _kernels.deposit_all(tau, nb, paths, sizes, params.q / costs)
+            _kernels.deposit_all(tau, nb, paths, sizes, unit / costs)
             kb = int(np.argmin(costs))
             if costs[kb] < best_cost:
                 improved_at = it
@@ -210,7 +217,7 @@ def run_colony(
                 best_cost, best_length, best_gain = float(costs[kb]), lengths[kb], gains[kb]
         if best_flat is not None and params.elite > 0:
             _kernels.deposit(
-                tau, nb, best_flat, best_flat.size, params.elite * params.q / best_cost
+                tau, nb, best_flat, best_flat.size, params.elite * unit / best_cost
             )
         np.clip(tau, params.tau_min, params.tau_max, out=tau)
         mean = float(lengths[arrived].mean()) if arrived.any() else math.nan

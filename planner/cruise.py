@@ -449,6 +449,7 @@ def plan(
             kappa=kappa,
             # No information to gather (round 1): no path longer than the best can win.
             max_moves=moves_allowed(field, optimal, kappa if info.any() else 0.0),
+            optimal=optimal,
             callback=progress,
         )
         sprayed = irrigated_mask(field.shape, colony.path, p.spray_radius)

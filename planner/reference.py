@@ -18,7 +18,7 @@ from collections import deque
 import numpy as np
 
 from planner.grid import FieldGrid
-from planner.optimal import corridor_shortest_path
+from planner.optimal import corridor_shortest_path, shortest_path
 
 DIRS = [(-1, 0), (-1, 1), (0, 1), (1, 1), (1, 0), (1, -1), (0, -1), (-1, -1)]
 
@@ -231,9 +231,9 @@ def run_colony_reference(
     iterations: int,
     rng: np.random.Generator,
     alpha: float = 1.0,
-    q: float = 1.0,
+    q: float = 0.02,
     rho: float = 0.2,
-    tau0: float = 1.0,
+    tau0: float = 0.1,
     tau_min: float = 0.01,
     tau_max: float = 10.0,
     elite: float = 10.0,
@@ -242,6 +242,7 @@ def run_colony_reference(
     spray_radius: int = 1,
 ) -> tuple[list[int], float, list[tuple[float, float, int]]]:
     """Best path (flat cells), its length and per-iteration (best cost, best length, arrived)."""
+    optimal, _ = shortest_path(field, start, target)
     rows, cols = field.shape
     n = rows * cols
     nb = _neighbours(field)
@@ -276,12 +277,12 @@ def run_colony_reference(
             costs[ib] = lengths[ib] * (1.0 - share * gains[ib])
             for k, p in enumerate(paths):
                 if p is not None:
-                    _deposit(tau, nb, p, q / costs[k])
+                    _deposit(tau, nb, p, q * optimal / costs[k])
             kb = min(range(ants), key=lambda k: costs[k])
             if costs[kb] < best_cost:
                 best, best_cost, best_length = list(paths[kb]), costs[kb], lengths[kb]  # type: ignore[arg-type]
         if best is not None and elite > 0:
-            _deposit(tau, nb, best, elite * q / best_cost)
+            _deposit(tau, nb, best, elite * q * optimal / best_cost)
         for row in tau:
             for d in range(8):
                 row[d] = min(max(row[d], tau_min), tau_max)

@@ -190,16 +190,19 @@ def test_a_returning_round_is_driven_back_by_the_rover_model() -> None:
 
 
 def test_a_refill_whose_way_back_has_no_room_to_turn_moves_to_another_point() -> None:
-    # Round 2 comes back along the pond; its tank runs dry two cells before the end and
-    # the nearest refill point, (1, 3), leaves no room to turn back onto the route.
+    # Round 2 comes back along the pond; its tank runs dry before the end and the nearest
+    # refill point, (1, 3), leaves no room to turn back onto the route: on these seeds the
+    # first choice is (1, 3) and its route raises TurnError (on seed 1 the route comes in
+    # from elsewhere and (1, 3) is fine).
     f = grid("\n".join(FARM))
     params = PlanParams(
         colony=ColonyParams(ants=20, iterations=10),
         continuation="alternate",
         irrigation=IrrigationParams(pump_l_per_s=1.5, refill_seconds=1),
     )
-    r = plan(f, FARM_START, FARM_TARGET, rounds=2, params=params, seed=1, vehicle=Vehicle())
-    second = r.rounds[1]
-    assert second.route is not None, second.route_error
-    refills = second.irrigation.cells[second.irrigation.action == REFILL].tolist()
-    assert refills and [1, 3] not in refills
+    for seed in (0, 2, 4):
+        r = plan(f, FARM_START, FARM_TARGET, rounds=2, params=params, seed=seed, vehicle=Vehicle())
+        second = r.rounds[1]
+        assert second.route is not None, second.route_error
+        refills = second.irrigation.cells[second.irrigation.action == REFILL].tolist()
+        assert refills and [1, 3] not in refills
