@@ -6,8 +6,7 @@ from typing import Any
 
 import numpy as np
 
-from planner import FieldGrid, GeoReference, PlanResult, RoundResult
-from planner.irrigation import ACTIONS
+from planner import ACTIONS, FieldGrid, GeoReference, PlanResult, RoundResult
 from planner.route import KINDS, Route
 
 

@@ -7,11 +7,14 @@ The names below are the API: fields and maps (`FieldGrid`, `parse_text`, `load_m
 the terrain codes), where they lie (`GeoReference`), planning (`plan` with `PlanParams`,
 `ColonyParams`, `IrrigationParams`; `PlanResult`, `RoundResult`, `IrrigationPlan`,
 `Convergence`), a field's state between cruises (`FieldState`, `after_cruise`,
-`drought_grid`, where its values come from `drought_basis`, `drought_truth`),
-`irrigated_mask`, `shortest_path`, and the errors.
+`drought_grid`, where its values come from `drought_basis`, `drought_truth`), water
+(`irrigation_plan`, its `ACTIONS`, `irrigated_mask`), routes on the grid (`shortest_path`,
+`require_reachable`), where a campaign's next cruise should end (`choose_target`), and
+the errors.
 The rover side has its own public modules: `planner.vehicle` (PX4's Ackermann rover),
-`planner.route` (a round as the rover drives it), `planner.clearance`, `planner.dubins`,
-and `planner.maps` (bundled maps and benchmark families). Everything else (factors,
+`planner.route` (a round as the rover drives it), `planner.clearance`, `planner.dubins`;
+`planner.maps` holds the bundled maps and benchmark families and `planner.season` the
+season simulator. Everything else (factors,
 the colony engine, compiled kernels, corridor search) is implementation: import it from
 its module when you mean to (the benchmark and the tests do).
 
@@ -62,10 +65,18 @@ from planner.grid import (
     load_map,
     parse_text,
 )
-from planner.irrigation import IrrigationParams, IrrigationPlan, irrigated_mask
-from planner.optimal import shortest_path
+from planner.irrigation import (
+    ACTIONS,
+    IrrigationParams,
+    IrrigationPlan,
+    irrigated_mask,
+    irrigation_plan,
+)
+from planner.optimal import require_reachable, shortest_path
+from planner.targets import choose_target
 
 __all__ = [
+    "ACTIONS",
     "BASIS_NAMES",
     "CROP",
     "GROUND",
@@ -99,13 +110,16 @@ __all__ = [
     "SearchError",
     "TurnError",
     "after_cruise",
+    "choose_target",
     "drought_basis",
     "drought_estimate",
     "drought_grid",
     "drought_truth",
     "irrigated_mask",
+    "irrigation_plan",
     "load_map",
     "parse_text",
     "plan",
+    "require_reachable",
     "shortest_path",
 ]

@@ -1,27 +1,55 @@
 """Compiled inner loops of the colony (numba, cached on disk).
 
 Everything per map is precomputed in numpy (`planner.factors`); these loops only look up
-the iteration's choice weights ``tau**alpha * eta`` and draw from the plan's
-`numpy.random.Generator`, which numba shares with Python, so a seed reproduces a plan
-exactly. `planner.reference` is a plain-Python twin of these loops, draw for draw.
+the iteration's choice weights ``tau**alpha * eta`` and draw random numbers. The ants of
+an iteration are independent (pheromone changes only between iterations), so they walk
+in parallel threads; each ant draws from its own splitmix64 stream, seeded from the
+plan's `numpy.random.Generator`, so a seed reproduces a plan exactly whatever the number
+of threads. `planner.reference` is a plain-Python twin of these loops, draw for draw.
 """
 
 from __future__ import annotations
 
 import math
+import threading
 
+import numba
 import numpy as np
-from numba import njit
+from numba import njit, prange
+
+# Numba's default layer here would be GNU OpenMP, which deadlocks a process forked after a
+# parallel region; the workqueue layer is fork-safe but not thread-safe, so launches are
+# serialised by LAUNCH (two plans in one process take turns; worker processes each have
+# their own).
+if numba.config.THREADING_LAYER == "default":  # type: ignore[attr-defined]
+    numba.config.THREADING_LAYER = "workqueue"  # type: ignore[attr-defined]
+LAUNCH = threading.Lock()
 
 # Shared with the reference implementation: clockwise from north, as grid.DIRECTIONS.
 _DR = np.array([-1, -1, 0, 1, 1, 1, 0, -1], dtype=np.int64)
 _DC = np.array([0, 1, 1, 1, 0, -1, -1, -1], dtype=np.int64)
 _SQRT2 = math.sqrt(2.0)
+# splitmix64 (Steele, Lea and Flood 2014): a 64-bit state per ant, 53 bits a draw.
+_GOLDEN = np.uint64(0x9E3779B97F4A7C15)
+_MIX1 = np.uint64(0xBF58476D1CE4E5B9)
+_MIX2 = np.uint64(0x94D049BB133111EB)
+_UNIT = 2.0**-53
+
+
+@njit(cache=True)
+def uniform(state):  # type: ignore[no-untyped-def]
+    """The next splitmix64 state and a uniform draw in [0, 1) from it."""
+    state = state + _GOLDEN
+    z = state
+    z = (z ^ (z >> np.uint64(30))) * _MIX1
+    z = (z ^ (z >> np.uint64(27))) * _MIX2
+    z = z ^ (z >> np.uint64(31))
+    return state, float(z >> np.uint64(11)) * _UNIT
 
 
 @njit(cache=True)
 def walk_ant(  # type: ignore[no-untyped-def]
-    nb, choice_weight, start, target, q0, max_moves, rng, visited, stamp, path, weights
+    nb, choice_weight, start, target, q0, max_moves, seed, visited, stamp, path, weights
 ):
     """Walk one ant from ``start``; return its path size, or -1 if it is lost.
 
@@ -29,8 +57,11 @@ def walk_ant(  # type: ignore[no-untyped-def]
     iteration, so the caller multiplies once: one table to read per step, not two).
 
     ``visited[cell] == stamp`` marks cells this ant entered (dead ends included, so a
-    dead end is never re-entered); ``path`` receives the cells of its simple path.
+    dead end is never re-entered); ``path`` receives the cells of its simple path. One
+    draw ``u`` a move decides both ways: ``u < q0`` takes the best move, otherwise
+    ``(u - q0) / (1 - q0)``, uniform again, spins the roulette wheel.
     """
+    state = np.uint64(seed)
     path[0] = start
     size = 1
     visited[start] = stamp
@@ -61,10 +92,11 @@ def walk_ant(  # type: ignore[no-untyped-def]
                 return -1
             cur = path[size - 1]
             continue
-        if rng.random() < q0:
+        state, u = uniform(state)
+        if u < q0:
             choice = best_d
         else:
-            x = rng.random() * total
+            x = (u - q0) / (1.0 - q0) * total
             acc = 0.0
             choice = best_d
             for d in range(8):
@@ -110,7 +142,7 @@ def path_gain(path, size, rows, cols, radius, info, covered, stamp):  # type: ig
     return gain
 
 
-@njit(cache=True)
+@njit(cache=True, parallel=True)
 def walk_colony(  # type: ignore[no-untyped-def]
     nb,
     choice_weight,
@@ -118,7 +150,7 @@ def walk_colony(  # type: ignore[no-untyped-def]
     target,
     q0,
     max_moves,
-    rng,
+    seeds,
     visited,
     covered,
     stamp0,
@@ -133,32 +165,39 @@ def walk_colony(  # type: ignore[no-untyped-def]
 ):
     """Walk every ant of one iteration; fill ``sizes`` (-1 lost), ``lengths``, ``gains``.
 
-    ``radius < 0`` skips the information gain (cruise 1 and the classic colony weigh none).
+    Ant ``k`` draws from ``seeds[k]`` and walks in lane ``k % lanes`` (``lanes`` the rows
+    of ``visited`` and ``covered``, one per thread). ``radius < 0`` skips the information
+    gain (cruise 1 and the classic colony weigh none). Call under `LAUNCH`.
     """
-    weights = np.zeros(8)
-    for k in range(paths.shape[0]):
-        stamp = stamp0 + k
-        size = walk_ant(
-            nb,
-            choice_weight,
-            start,
-            target,
-            q0,
-            max_moves,
-            rng,
-            visited,
-            stamp,
-            paths[k],
-            weights,
-        )
-        sizes[k] = size
-        if size > 0:
-            lengths[k] = flat_path_length(paths[k], size, cols)
-            if radius >= 0:
-                gains[k] = path_gain(paths[k], size, rows, cols, radius, info, covered, stamp)
-        else:
-            lengths[k] = np.inf
-            gains[k] = 0.0
+    lanes = visited.shape[0]
+    ants = paths.shape[0]
+    for lane in prange(lanes):
+        weights = np.zeros(8)
+        for k in range(lane, ants, lanes):
+            stamp = stamp0 + k
+            size = walk_ant(
+                nb,
+                choice_weight,
+                start,
+                target,
+                q0,
+                max_moves,
+                seeds[k],
+                visited[lane],
+                stamp,
+                paths[k],
+                weights,
+            )
+            sizes[k] = size
+            if size > 0:
+                lengths[k] = flat_path_length(paths[k], size, cols)
+                if radius >= 0:
+                    gains[k] = path_gain(
+                        paths[k], size, rows, cols, radius, info, covered[lane], stamp
+                    )
+            else:
+                lengths[k] = np.inf
+                gains[k] = 0.0
 
 
 @njit(cache=True)

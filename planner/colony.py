@@ -11,6 +11,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, fields
 
+import numba
 import numpy as np
 from numpy.typing import NDArray
 
@@ -153,8 +154,9 @@ def run_colony(
     gains = np.zeros(params.ants)
     # Stamps: one per ant and local search, at most 10^8 + 10^4 a round; int32 halves
     # what an ant's walk keeps in cache on a large field.
-    visited = np.zeros(n, dtype=np.int32)
-    covered = np.zeros(n, dtype=np.int32)
+    lanes = min(params.ants, numba.get_num_threads())
+    visited = np.zeros((lanes, n), dtype=np.int32)
+    covered = np.zeros((lanes, n), dtype=np.int32)
     info = np.ascontiguousarray(info, dtype=np.float64).ravel()
     info_total = float(info.sum())
     share = kappa / info_total if info_total > 0 else 0.0
@@ -166,26 +168,28 @@ def run_colony(
     improved_cache: dict[bytes, tuple[NDArray[np.int64], float, float]] = {}
 
     for it in range(params.iterations):
-        _kernels.walk_colony(
-            nb,
-            eta * tau if params.alpha == 1.0 else eta * tau**params.alpha,
-            s,
-            t,
-            float(params.q0),
-            n if max_moves is None else max_moves,
-            rng,
-            visited,
-            covered,
-            stamp,
-            paths,
-            sizes,
-            lengths,
-            gains,
-            rows,
-            cols,
-            spray_radius if share > 0 else -1,
-            info,
-        )
+        seeds = rng.integers(0, 2**63, size=params.ants)
+        with _kernels.LAUNCH:
+            _kernels.walk_colony(
+                nb,
+                eta * tau if params.alpha == 1.0 else eta * tau**params.alpha,
+                s,
+                t,
+                float(params.q0),
+                n if max_moves is None else max_moves,
+                seeds,
+                visited,
+                covered,
+                stamp,
+                paths,
+                sizes,
+                lengths,
+                gains,
+                rows,
+                cols,
+                spray_radius if share > 0 else -1,
+                info,
+            )
         stamp += params.ants
         arrived = sizes > 0
         costs = lengths * (1.0 - share * gains)
@@ -201,7 +205,7 @@ def run_colony(
                 flat = better[:, 0] * cols + better[:, 1]
                 length = _kernels.flat_path_length(flat, flat.size, cols)
                 gain = _kernels.path_gain(
-                    flat, flat.size, rows, cols, spray_radius, info, covered, stamp
+                    flat, flat.size, rows, cols, spray_radius, info, covered[0], stamp
                 )
                 stamp += 1
                 improved_cache[key] = (flat, length, gain)

@@ -1,8 +1,9 @@
 """A plain per-ant Python implementation of the colony: the oracle for small maps.
 
 It follows docs/PLANNER.md sections 3-5 one cell and one ant at a time, with no numpy in its
-loops, and draws from the generator in the same order as `planner._kernels`, so that for
-the same ``eta`` and seed it must find the very same paths. Two parts are shared on
+loops, and draws the same numbers as `planner._kernels` (each iteration's ant seeds from
+the generator, then each ant's own splitmix64 stream), so that for the same ``eta`` and
+seed it must find the very same paths. Two parts are shared on
 purpose, and documented here so nobody mistakes them for independent checks:
 ``corridor_shortest_path`` (the local search, tested on its own) and the field's
 ``info`` total (numpy's pairwise sum, so both sides normalise by the same float).
@@ -169,6 +170,19 @@ def _gain(path: list[int], rows: int, cols: int, radius: int, info: list[float])
     return gain
 
 
+_MASK = (1 << 64) - 1
+
+
+def uniform(state: int) -> tuple[int, float]:
+    """splitmix64, as `planner._kernels.uniform`: the next state and a draw in [0, 1)."""
+    state = (state + 0x9E3779B97F4A7C15) & _MASK
+    z = state
+    z = ((z ^ (z >> 30)) * 0xBF58476D1CE4E5B9) & _MASK
+    z = ((z ^ (z >> 27)) * 0x94D049BB133111EB) & _MASK
+    z ^= z >> 31
+    return state, (z >> 11) * 2.0**-53
+
+
 def walk(
     nb: list[list[int]],
     eta: list[list[float]],
@@ -178,9 +192,10 @@ def walk(
     target: int,
     q0: float,
     max_moves: int,
-    rng: np.random.Generator,
+    seed: int,
 ) -> list[int] | None:
-    """One ant: candidates, q0 choice or roulette, step back at dead ends."""
+    """One ant: candidates, q0 choice or roulette (one draw a move), step back at dead ends."""
+    state = seed
     path = [start]
     visited = {start}
     moves = 0
@@ -203,10 +218,11 @@ def walk(
         if best_d < 0:
             path.pop()
             continue
-        if rng.random() < q0:
+        state, u = uniform(state)
+        if u < q0:
             choice = best_d
         else:
-            x = rng.random() * total
+            x = (u - q0) / (1.0 - q0) * total
             acc, choice = 0.0, best_d
             for d in range(8):
                 if weights[d] > 0.0:
@@ -255,7 +271,8 @@ def run_colony_reference(
     best_cost = best_length = math.inf
     record: list[tuple[float, float, int]] = []
     for _ in range(iterations):
-        paths = [walk(nb, eta, tau, alpha, s, t, q0, n, rng) for _ in range(ants)]
+        seeds = rng.integers(0, 2**63, size=ants).tolist()
+        paths = [walk(nb, eta, tau, alpha, s, t, q0, n, seed) for seed in seeds]
         lengths = [_length(p, cols) if p else math.inf for p in paths]
         gains = [
             _gain(p, rows, cols, spray_radius, info_list) if p and share > 0 else 0.0 for p in paths

@@ -36,8 +36,7 @@ from app.rover.protocol import (
     NAV_WAYPOINT,
     MissionItemSpec,
 )
-from planner import FieldGrid, GeoReference, IrrigationPlan, PlannerError
-from planner.irrigation import ACTIONS, irrigation_plan
+from planner import ACTIONS, FieldGrid, GeoReference, IrrigationPlan, PlannerError, irrigation_plan
 from planner.route import Route, RouteParams, plan_route
 from planner.vehicle import Vehicle
 

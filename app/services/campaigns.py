@@ -32,8 +32,7 @@ from app.schemas.campaign import CampaignCreate
 from app.schemas.plan import PlanCreate
 from app.services import driving, fields, history, plans
 from app.work import CpuPool
-from planner import Cell, PlannerError, PlanParams
-from planner.targets import choose_target
+from planner import Cell, PlannerError, PlanParams, choose_target
 
 log = logging.getLogger("fieldant.campaigns")
 Factory = sessionmaker[Session]

@@ -31,9 +31,8 @@ from app.rover.state import ActiveMission, Sample
 from app.services import fields, plans
 from app.services.fields import georef_of, grid_of
 from app.services.paging import Window, page
-from planner import FieldGrid, GeoReference, irrigated_mask
+from planner import FieldGrid, GeoReference, irrigated_mask, require_reachable, shortest_path
 from planner.clearance import beyond_edge, clearance_at, clearance_map
-from planner.optimal import require_reachable, shortest_path
 from planner.vehicle import Vehicle
 
 ROVER_SENSOR = "rover"

@@ -28,8 +28,15 @@ from app.schemas.plan import (
 from app.services import jobs
 from app.services.fields import grid_of
 from app.services.paging import Window, page
-from planner import Cell, ColonyParams, EstimateParams, FieldGrid, IrrigationParams, PlanParams
-from planner.optimal import require_reachable
+from planner import (
+    Cell,
+    ColonyParams,
+    EstimateParams,
+    FieldGrid,
+    IrrigationParams,
+    PlanParams,
+    require_reachable,
+)
 
 
 def planner_params(params: dict[str, Any]) -> PlanParams:

@@ -16,7 +16,7 @@ from app.schemas.season import SeasonCreate
 from app.season import totals
 from app.services import jobs
 from app.services.fields import grid_of
-from planner.optimal import require_reachable
+from planner import require_reachable
 from planner.season import SeasonDay
 
 COLONY_ALGORITHMS = ("bayes", "classic")

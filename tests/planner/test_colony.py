@@ -2,6 +2,7 @@
 
 import math
 
+import numba
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
@@ -23,6 +24,7 @@ from planner.colony import moves_allowed, run_colony
 from planner.factors import map_factors, move_weights
 from planner.maps import generate
 from planner.reference import run_colony_reference
+from planner.reference import uniform as reference_uniform
 
 from .helpers import assert_valid_path, grid, random_field, small_params
 
@@ -31,13 +33,13 @@ def first_choices(field, eta, tau, start, q0, ants, seed):  # type: ignore[no-un
     """Where ``ants`` single-step ants go first from ``start`` (max_moves=1)."""
     n = field.shape[0] * field.shape[1]
     nb = field.neighbours()
-    rng = np.random.default_rng(seed)
+    seeds = np.random.default_rng(seed).integers(0, 2**63, size=ants)
     visited = np.zeros(n, dtype=np.int32)
     path = np.zeros(n + 1, dtype=np.int64)
     weights = np.zeros(8)
     out = []
     for k in range(ants):
-        _kernels.walk_ant(nb, eta * tau, start, -1, q0, 1, rng, visited, k + 1, path, weights)
+        _kernels.walk_ant(nb, eta * tau, start, -1, q0, 1, seeds[k], visited, k + 1, path, weights)
         out.append(int(path[1]))
     return np.array(out)
 
@@ -79,7 +81,6 @@ def test_dead_end_steps_back_and_is_not_reentered() -> None:
     nb = f.neighbours()
     eta = np.where(nb >= 0, 1.0, 0.0)
     tau = np.ones_like(eta)
-    rng = np.random.default_rng(0)
     n = 20
     path = np.zeros(n + 1, dtype=np.int64)
     size = _kernels.walk_ant(
@@ -89,7 +90,7 @@ def test_dead_end_steps_back_and_is_not_reentered() -> None:
         3 * cols + 4,
         1.0,
         n,
-        rng,
+        12345,
         np.zeros(n, dtype=np.int32),
         1,
         path,
@@ -110,13 +111,43 @@ def test_lost_ant_when_start_is_sealed() -> None:
         8,
         0.2,
         9,
-        np.random.default_rng(0),
+        7,
         np.zeros(9, dtype=np.int32),
         1,
         np.zeros(10, dtype=np.int64),
         np.zeros(8),
     )
     assert size == -1
+
+
+def test_each_ants_stream_is_the_same_compiled_and_in_python() -> None:
+    # splitmix64's published first outputs for seed 1234567 (Vigna's splitmix64.c).
+    state, draws = 1234567, []
+    for _ in range(3):
+        state, u = reference_uniform(state)
+        draws.append(u)
+    expected = [6457827717110365317, 3203168211198807973, 9817491932198370423]
+    assert draws == [(x >> 11) * 2.0**-53 for x in expected]
+    compiled_state = 1234567
+    for u in draws:
+        compiled_state, v = _kernels.uniform(np.uint64(compiled_state))  # as walk_ant keeps it
+        assert v == u
+    assert compiled_state == state
+
+
+def test_the_plan_is_the_same_on_one_thread_or_many() -> None:
+    f = generate("dense-obstacles", 30, seed=2)
+    before = numba.get_num_threads()
+    try:
+        paths = []
+        for threads in (1, before):
+            numba.set_num_threads(threads)
+            r = plan(f, f.start, f.target, rounds=2, params=small_params(17, 6), seed=5)
+            paths.append([rd.path.tolist() for rd in r.rounds])
+    finally:
+        numba.set_num_threads(before)
+    assert before > 1  # the machines this runs on have two cores or more
+    assert paths[0] == paths[1]
 
 
 @pytest.mark.parametrize(

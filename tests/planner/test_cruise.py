@@ -9,6 +9,7 @@ from planner import (
     BASIS_NAMES,
     ColonyParams,
     FieldState,
+    cruise,
     drought_basis,
     drought_grid,
     drought_truth,
@@ -89,7 +90,7 @@ def test_idw_weights_are_inverse_square() -> None:
     assert d[0, 1] == pytest.approx(0.2)
 
 
-def testafter_cruise_updates_visits_readings_and_loss() -> None:
+def test_after_cruise_updates_visits_readings_and_loss() -> None:
     f = grid("cccc\ncccc\n....\ncccc")
     p = PlanParams(risk_decay=0.5, risk_floor=0.3)
     path = np.array([[2, 0], [2, 1], [2, 2], [2, 3]])
@@ -189,20 +190,36 @@ def test_a_returning_round_is_driven_back_by_the_rover_model() -> None:
     assert np.hypot(*(end - np.array(farm.start))) < 1.0
 
 
-def test_a_refill_whose_way_back_has_no_room_to_turn_moves_to_another_point() -> None:
-    # Round 2 comes back along the pond; its tank runs dry before the end and the nearest
-    # refill point, (1, 3), leaves no room to turn back onto the route: on these seeds the
-    # first choice is (1, 3) and its route raises TurnError (on seed 1 the route comes in
-    # from elsewhere and (1, 3) is fine).
+def test_a_refill_whose_way_back_has_no_room_to_turn_moves_to_another_point(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    # Round 2 comes back along the pond and its tank runs dry before the end; on some
+    # routes the nearest refill point leaves no room to turn back onto the route
+    # (TurnError). The planner must then refill elsewhere and still give a route. Which
+    # seeds meet a refused point depends on the colony, so the refusals are watched.
+    refused: list[tuple[int, int]] = []
+
+    def watched(water, cell):  # type: ignore[no-untyped-def]
+        refill = refill_of_turn(water, cell)
+        if refill is not None:
+            refused.append(refill)
+        return refill
+
+    refill_of_turn = cruise._refill_of_turn
+    monkeypatch.setattr(cruise, "_refill_of_turn", watched)
     f = grid("\n".join(FARM))
     params = PlanParams(
         colony=ColonyParams(ants=20, iterations=10),
         continuation="alternate",
         irrigation=IrrigationParams(pump_l_per_s=1.5, refill_seconds=1),
     )
-    for seed in (0, 2, 4):
+    seen = 0
+    for seed in range(6):
+        refused.clear()
         r = plan(f, FARM_START, FARM_TARGET, rounds=2, params=params, seed=seed, vehicle=Vehicle())
         second = r.rounds[1]
         assert second.route is not None, second.route_error
-        refills = second.irrigation.cells[second.irrigation.action == REFILL].tolist()
-        assert refills and [1, 3] not in refills
+        refills = {tuple(c) for c in second.irrigation.cells[second.irrigation.action == REFILL]}
+        assert refills and not refills & set(refused)
+        seen += bool(refused)
+    assert seen >= 2  # the case arose: a first refill point was refused and moved
