@@ -124,17 +124,17 @@ def farm_table(seeds: int) -> tuple[list[str], bool]:
     return lines, ok
 
 
-#: Farm-scale maps: (family, size, seconds-a-round target or None). Random fields, farms
-#: and mixed maps at 400x400 must plan a round in 2 s; mazes and spirals are held to the
-#: optimum only (their time grows with their route: 6,740 cells for the 401 maze).
+#: Farm-scale maps: (family, size, seconds-a-round target or None). Every map of 400x400
+#: must plan a round in 2 s, mazes and spirals too (issue 13; their routes are 10-17x
+#: longer than a random field's: 6,740 cells for the 401 maze, 9,962 for the 400 spiral).
 SCALE_MAPS = (
     ("dense-obstacles", 400, 2.0),
     ("complex-mixed", 400, 2.0),
     ("farm-large", 400, 2.0),
     ("square-spiral", 120, None),
-    ("square-spiral", 400, None),
+    ("square-spiral", 400, 2.0),
     ("double-maze", 201, None),
-    ("double-maze", 401, None),
+    ("double-maze", 401, 2.0),
 )
 
 

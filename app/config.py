@@ -43,7 +43,7 @@ class Settings(BaseSettings):
     #: after the rover passed a waypoint wide; less, and the link turns it onto the leg
     rover_rejoin_clearance_m: float = Field(default=0.1, ge=-10, le=100)
     #: headland beyond the map's edge that routes may turn on (keeping 0.75 m inside its
-    #: end); the guard holds the rover 1 m past it (`app.rover.link.EDGE_SLACK_M`). The
+    #: end); the guard holds the rover 1 m past it (`app.rover.pilot.EDGE_SLACK_M`). The
     #: edge is no wall: a rover turning back there goes past it, and a farm run held
     #: 0.7 m past it could not turn back without going deeper; put a fence or a ditch
     #: on the map as obstacles

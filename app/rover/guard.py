@@ -136,7 +136,7 @@ def past_waypoint(items: list[MissionItemSpec], seq: int, lat: float, lon: float
     off facing away) circles back to it, or, once more than the pure-pursuit lookahead
     beyond it, follows the leg's extension for good. ArduPilot and later PX4 take a
     waypoint as passed once the rover crosses the line through it square to the leg;
-    the link does that for PX4 (`RoverLink._move_on`). The last waypoint of a part is a
+    the link does that for PX4 (`MissionPilot._move_on`). The last waypoint of a part is a
     stop PX4 brakes onto, and usually stops 0.2-0.5 m short of; once in SITL it came in
     on a 45-degree turn 0.95 m before the stop, missed it and drove straight on."""
     nav = [k for k, it in enumerate(items) if it.command == NAV_WAYPOINT]

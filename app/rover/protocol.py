@@ -6,6 +6,7 @@ them to MAVSDK's types, so the builder and the exports stay testable without a v
 
 from __future__ import annotations
 
+import json
 import math
 import struct
 import zlib
@@ -161,3 +162,18 @@ def checksum(items: list[MissionItemSpec]) -> str:
         )
         crc = zlib.crc32(packed, crc)
     return f"{crc:08x}"
+
+
+def to_autopilot(name: str, sysid: int, **fields: Any) -> Any:
+    """MAVLink message ``name`` for the vehicle's autopilot (component 1), for mavlink_direct."""
+    from mavsdk.plugins.mavlink_direct import MavlinkMessage
+
+    targets = {"target_system": sysid, "target_component": 1}
+    return MavlinkMessage(
+        message_name=name,
+        system_id=0,
+        component_id=0,
+        target_system_id=sysid,
+        target_component_id=1,
+        fields_json=json.dumps({**targets, **fields}),
+    )

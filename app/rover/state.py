@@ -96,13 +96,13 @@ class Recording:
     #: rover was put back on its route in this part (`app.rover.guard`)
     total: int = 0
     recoveries: int = 0
-    #: times the link turned the rover back onto a leg itself (`RoverLink._move_on`)
+    #: times the link turned the rover back onto a leg itself (`MissionPilot._move_on`)
     rejoins: int = 0
     #: the least depth into water or obstacles, and beyond the field's edge, since the
-    #: part set off (`RoverLink._escape_from_here`)
+    #: part set off (`MissionPilot._escape_from_here`)
     escape: tuple[float, float] = (0.0, 0.0)
     recovering: bool = False
-    #: the last waypoint the link took as passed (`RoverLink._move_on`): (upload, seq)
+    #: the last waypoint the link took as passed (`MissionPilot._move_on`): (upload, seq)
     moved_on: tuple[int, int] | None = None
     #: where the rover last set off from and when (monotonic s): a rover that moves no
     #: more while it should drive is stalled (`RoverLink._watchdog`)

@@ -8,6 +8,7 @@ faster.
 from __future__ import annotations
 
 import json
+import math
 import os
 import signal
 import time
@@ -414,7 +415,11 @@ def test_a_wide_pass_whose_way_back_nears_no_go_ground_is_turned_onto_the_leg(
         assert "off its route" not in log
         # No set-current for the waypoint it turned past; any later plain move-on has one.
         assert rover_log.read_text().count("MISSION_SET_CURRENT") == log.count(": going on")
-        assert cruise["extra"]["metres"] < 1.2 * mission["forecast"]["metres"] + 3.0
+        # The turn onto the leg behind it is at most one loop at the 1.5 m radius this
+        # rover turns at (measured: 9 m on a 15 m route); nothing else is driven extra.
+        turns = log.count("turning it onto that leg")
+        loop = 2 * math.pi * 1.5
+        assert cruise["extra"]["metres"] < mission["forecast"]["metres"] + turns * loop + 1.5
 
 
 def test_a_rover_that_stands_still_mid_mission_ends_it_interrupted(tmp_path: Path) -> None:
