@@ -177,6 +177,14 @@ def drought_basis(field: FieldGrid, state: FieldState, idw_radius: float = 5.0) 
     """Where each cell's `drought_grid` value comes from, so a reader can tell a
     measured value from an assumed one.
 
+    Parameters
+    ----------
+    field : FieldGrid
+    state : FieldState
+        Visits and latest readings, as `drought_grid` reads them.
+    idw_radius : float, optional
+        Cells within which readings count as nearby (default 5, as `drought_grid`).
+
     Returns
     -------
     ndarray of int8, shape ``field.shape``

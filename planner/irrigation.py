@@ -231,7 +231,26 @@ def irrigation_plan(
 ) -> IrrigationPlan:
     """Water per step of ``path`` with tank refills and stops; see the module docstring.
 
-    ``avoid_refills`` are cells not to refill at (where the rover found no room to turn).
+    Parameters
+    ----------
+    field : FieldGrid
+    path : ndarray of int, shape (n, 2)
+        The cruise's cells, ``(row, col)``, in driving order.
+    drought : ndarray of float, shape ``field.shape``
+        The dose's drought per cell (the best estimate, `drought_estimate`).
+    params : IrrigationParams, optional
+        Dose, tank, pump and speed (defaults: `IrrigationParams()`).
+    spray_radius : int, optional
+        Chebyshev radius in cells the rover waters around its path (default 1).
+    avoid_refills : frozenset of (int, int), optional
+        Cells not to refill at (where the rover found no room to turn).
+
+    Returns
+    -------
+    IrrigationPlan
+        One entry per cell the rover passes, refill detours included, with its litres,
+        flow, dwell and the metres driven so far; litres a full tank cannot reach (no
+        water reachable from the path) are counted in ``shortfall_litres``.
     """
     p = params or IrrigationParams()
     rows, cols = field.shape

@@ -47,7 +47,20 @@ def path_length(path: NDArray[np.int64] | list[Cell]) -> float:
 
 
 def require_reachable(field: FieldGrid, start: Cell, target: Cell) -> None:
-    """Raise `NoPathError` naming both cells when ``target`` is not reachable."""
+    """Check that a rover can drive from ``start`` to ``target`` (breadth-first, csgraph).
+
+    Parameters
+    ----------
+    field : FieldGrid
+        The map; obstacles and water are impassable, corners are not cut.
+    start, target : tuple of int
+        ``(row, col)`` cells.
+
+    Raises
+    ------
+    NoPathError
+        When obstacles or water cut ``target`` off; the message names both cells.
+    """
     cols = field.shape[1]
     reached = breadth_first_order(
         grid_graph(field), start[0] * cols + start[1], directed=True, return_predecessors=False

@@ -99,6 +99,9 @@ class UploadReport:
 
 
 class RoverLink(MissionPilot):
+    """The link to one vehicle at ``url``; see the module docstring (and `MissionPilot`
+    for what it does while a part runs)."""
+
     def __init__(
         self,
         url: str,
@@ -678,6 +681,11 @@ class RoverLink(MissionPilot):
             self._finishing = False
             self._set(part=1, parts=len(self.active.parts))
             try:
+                # The pump off before the motors arm: an output never set reads mid-scale
+                # once armed (the simulator's 1500 us: half flow) until the mission's first
+                # item sets it, and a transit was recorded with 0.04 L.
+                with contextlib.suppress(Exception):
+                    await self._set_pump(self.pump.off_value)
                 # Always: the armed flag may still say armed just after a disarm (a
                 # campaign's next cruise started within a second of the last one's end,
                 # and the rover sat disarmed in MISSION mode for good).
