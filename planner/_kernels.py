@@ -28,6 +28,8 @@ LAUNCH = threading.Lock()
 # Shared with the reference implementation: clockwise from north, as grid.DIRECTIONS.
 _DR = np.array([-1, -1, 0, 1, 1, 1, 0, -1], dtype=np.int64)
 _DC = np.array([0, 1, 1, 1, 0, -1, -1, -1], dtype=np.int64)
+# The direction of a step from its row and column differences, at (dr + 1) * 3 + (dc + 1).
+_DIR_OF = np.array([7, 0, 1, 6, -1, 2, 5, 4, 3], dtype=np.int64)
 _SQRT2 = math.sqrt(2.0)
 # splitmix64 (Steele, Lea and Flood 2014): a 64-bit state per ant, 53 bits a draw.
 _GOLDEN = np.uint64(0x9E3779B97F4A7C15)
@@ -201,20 +203,50 @@ def walk_colony(  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True)
-def deposit(tau, nb, path, size, amount):  # type: ignore[no-untyped-def]
-    """Add ``amount`` to the pheromone of every directed edge of ``path``."""
+def deposit(tau, cols, path, size, amount):  # type: ignore[no-untyped-def]
+    """Add ``amount`` to the pheromone of every directed edge of ``path``.
+
+    A step's direction comes from the difference of its flat cells (`_DIR_OF`), not
+    from a search of the neighbour table: a 10,000-cell route deposits 100 times an
+    iteration. A neighbour differs by ``dr * cols + dc`` with ``dr, dc`` in -1..1, so
+    with three columns or more a difference below -1 is a row up and above 1 a row down;
+    narrower grids divide.
+    """
     for k in range(1, size):
         a = path[k - 1]
         b = path[k]
-        for d in range(8):
-            if nb[a, d] == b:
-                tau[a, d] += amount
-                break
+        step = b - a
+        if cols < 3:
+            d = _DIR_OF[(b // cols - a // cols + 1) * 3 + (b % cols - a % cols + 1)]
+        elif step < -1:
+            d = _DIR_OF[step + cols + 1]
+        elif step > 1:
+            d = _DIR_OF[step - cols + 7]
+        else:
+            d = _DIR_OF[step + 4]
+        tau[a, d] += amount
 
 
 @njit(cache=True)
-def deposit_all(tau, nb, paths, sizes, amounts):  # type: ignore[no-untyped-def]
+def deposit_all(tau, cols, paths, sizes, amounts):  # type: ignore[no-untyped-def]
     """`deposit` for every ant with ``sizes[k] > 0``."""
     for k in range(paths.shape[0]):
         if sizes[k] > 0:
-            deposit(tau, nb, paths[k], sizes[k], amounts[k])
+            deposit(tau, cols, paths[k], sizes[k], amounts[k])
+
+
+@njit(cache=True)
+def unwind(pred, s, t):  # type: ignore[no-untyped-def]
+    """The nodes from ``s`` to ``t`` along a predecessor array (scipy.sparse.csgraph's)."""
+    count = 1
+    v = t
+    while v != s:
+        v = pred[v]
+        count += 1
+    order = np.empty(count, dtype=np.int64)
+    v = t
+    for k in range(count - 1, -1, -1):
+        order[k] = v
+        if k:
+            v = pred[v]
+    return order

@@ -213,14 +213,14 @@ def run_colony(
             paths[ib, : flat.size] = flat
             sizes[ib], lengths[ib], gains[ib] = flat.size, length, gain
             costs[ib] = length * (1.0 - share * gain)
-            _kernels.deposit_all(tau, nb, paths, sizes, unit / costs)
+            _kernels.deposit_all(tau, cols, paths, sizes, unit / costs)
             kb = int(np.argmin(costs))
             if costs[kb] < best_cost:
                 improved_at = it
                 best_flat = paths[kb, : sizes[kb]].copy()
                 best_cost, best_length, best_gain = float(costs[kb]), lengths[kb], gains[kb]
         if best_flat is not None and params.elite > 0:
-            _kernels.deposit(tau, nb, best_flat, best_flat.size, params.elite * unit / best_cost)
+            _kernels.deposit(tau, cols, best_flat, best_flat.size, params.elite * unit / best_cost)
         np.clip(tau, params.tau_min, params.tau_max, out=tau)
         mean = float(lengths[arrived].mean()) if arrived.any() else math.nan
         record[it] = (best_cost, best_length, mean, int(arrived.sum()))

@@ -11,6 +11,7 @@ from numpy.typing import NDArray
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import breadth_first_order, dijkstra
 
+from planner import _kernels
 from planner.errors import NoPathError
 from planner.grid import STEP_LENGTHS, Cell, FieldGrid
 
@@ -130,10 +131,7 @@ def shortest_path(field: FieldGrid, start: Cell, target: Cell) -> tuple[float, N
 def _unwind(
     pred: NDArray[np.int32], s: int, t: int, nodes: NDArray[np.int64], cols: int
 ) -> NDArray[np.int64]:
-    order = [t]
-    while order[-1] != s:
-        order.append(int(pred[order[-1]]))
-    flat = nodes[np.array(order[::-1])]
+    flat = nodes[_kernels.unwind(pred, s, t)]  # compiled: a spiral's route is 10,000 cells
     return np.stack([flat // cols, flat % cols], axis=1)
 
 

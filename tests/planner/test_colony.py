@@ -120,6 +120,24 @@ def test_lost_ant_when_start_is_sealed() -> None:
     assert size == -1
 
 
+@pytest.mark.parametrize("cols", [1, 2, 3, 7])
+def test_a_deposit_lands_on_the_edges_the_path_took(cols: int) -> None:
+    # Every step of a walk over an open grid, in every direction the grid allows.
+    f = grid("\n".join(["." * cols] * 5))
+    nb = f.neighbours()
+    rng = np.random.default_rng(cols)
+    path = [2 * cols + cols // 2]
+    for _ in range(200):
+        options = nb[path[-1]][nb[path[-1]] >= 0]
+        path.append(int(rng.choice(options)))
+    tau = np.zeros((5 * cols, 8))
+    _kernels.deposit(tau, cols, np.array(path), len(path), 1.0)
+    expected = np.zeros_like(tau)
+    for a, b in zip(path, path[1:], strict=False):
+        expected[a, int(np.flatnonzero(nb[a] == b)[0])] += 1.0
+    np.testing.assert_array_equal(tau, expected)
+
+
 def test_each_ants_stream_is_the_same_compiled_and_in_python() -> None:
     # splitmix64's published first outputs for seed 1234567 (Vigna's splitmix64.c).
     state, draws = 1234567, []
