@@ -35,7 +35,8 @@ def warm_up() -> float:
     """Seconds to load (or compile) the numba kernels: reported apart from the timings."""
     began = time.perf_counter()
     f = generate("dense-obstacles", 20, seed=0)
-    plan(f, *f.ends(), params=PlanParams(colony=ColonyParams(ants=2, iterations=1)))
+    # Seeded: two ants of one iteration sometimes all got lost (SearchError).
+    plan(f, *f.ends(), params=PlanParams(colony=ColonyParams(ants=10, iterations=2)), seed=0)
     return time.perf_counter() - began
 
 
@@ -139,29 +140,35 @@ SCALE_MAPS = (
 
 
 def scale_table(seeds: int) -> tuple[list[str], bool]:
+    """Round 1 (held to its targets) and, for what an operator waits for later, round 2
+    of the same plan: with a history its ants gather information and roam more, and only
+    stagnation ends it (docs/PLANNER.md section 5); no target."""
     lines = [
         "| map | size | shortest route (cells) | ratio (worst) | set-up s | s/round (max) "
-        "| iterations run | target |",
-        "|---|---|---|---|---|---|---|---|",
+        "| iterations run | target | round 2: s (max), iterations |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     ok = True
     for family, size, limit in SCALE_MAPS:
         f = generate(family, size, seed=0)
-        ratios, setup, seconds, ran = [], [], [], []
+        ratios, setup, seconds, ran, later, later_ran = [], [], [], [], [], []
         for seed in range(seeds):
             g = generate(family, size, seed=0)  # a fresh field: nothing cached between seeds
             began = time.perf_counter()
-            r = plan(g, *g.ends(), seed=seed).rounds[0]
+            r, r2 = plan(g, *g.ends(), seed=seed, rounds=2).rounds
             ratios.append(r.ratio)
             seconds.append(r.seconds)
-            setup.append(time.perf_counter() - began - r.seconds)
+            setup.append(time.perf_counter() - began - r.seconds - r2.seconds)
             ran.append(len(r.convergence.best_cost))
+            later.append(r2.seconds)
+            later_ran.append(len(r2.convergence.best_cost))
         ok &= max(ratios) <= 1.01 and (limit is None or max(seconds) <= limit)
         target = "ratio <= 1.01" + ("" if limit is None else f", <= {limit:g} s")
         lines.append(
             f"| {family} | {f.shape[0]}x{f.shape[1]} | {r.optimal_length:.0f} | {max(ratios):.3f} "
             f"| {statistics.mean(setup):.2f} | {statistics.mean(seconds):.2f} ({max(seconds):.2f}) "
-            f"| {statistics.mean(ran):.0f} | {target} |"
+            f"| {statistics.mean(ran):.0f} | {target} "
+            f"| {statistics.mean(later):.2f} ({max(later):.2f}), {statistics.mean(later_ran):.0f} |"
         )
         _say(lines[-1])
     return lines, ok
@@ -235,8 +242,8 @@ def run_bench(
     table, ok_speed = speed_table()
     out += table + [
         "",
-        "Farm scale, one round, M = K = 100 (set-up: the reachability check, the optimum and "
-        "the map factors, once a plan):",
+        "Farm scale, M = K = 100, round 1 and round 2 of one plan (set-up: the reachability "
+        "check, the optimum and the map factors, once a plan, and each round's water):",
         "",
     ]
     table, ok_scale = scale_table(1 if quick else 3)

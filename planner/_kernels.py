@@ -250,3 +250,15 @@ def unwind(pred, s, t):  # type: ignore[no-untyped-def]
         if k:
             v = pred[v]
     return order
+
+
+@njit(cache=True, parallel=True)
+def clip_and_weigh(tau, eta, tau_min, tau_max, choice):  # type: ignore[no-untyped-def]
+    """Clip ``tau`` to [tau_min, tau_max] in place and set ``choice = eta * tau`` (alpha 1):
+    one pass over both tables instead of numpy's two and a 10 MB temporary on a 400x400
+    field, with the same numbers. Call under `LAUNCH`."""
+    for cell in prange(tau.shape[0]):
+        for d in range(8):
+            t = min(max(tau[cell, d], tau_min), tau_max)
+            tau[cell, d] = t
+            choice[cell, d] = eta[cell, d] * t

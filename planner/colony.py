@@ -148,6 +148,8 @@ def run_colony(
     s, t = start[0] * cols + start[1], target[0] * cols + target[1]
     max_size = int(field.traversable.sum()) + 1
     tau = np.full((n, 8), params.tau0)
+    # The iteration's choice weights tau**alpha * eta, updated where tau is clipped.
+    choice = eta * tau if params.alpha == 1.0 else eta * tau**params.alpha
     paths = np.zeros((params.ants, max_size), dtype=np.int64)
     sizes = np.zeros(params.ants, dtype=np.int64)
     lengths = np.zeros(params.ants)
@@ -172,7 +174,7 @@ def run_colony(
         with _kernels.LAUNCH:
             _kernels.walk_colony(
                 nb,
-                eta * tau if params.alpha == 1.0 else eta * tau**params.alpha,
+                choice,
                 s,
                 t,
                 float(params.q0),
@@ -221,12 +223,21 @@ def run_colony(
                 best_cost, best_length, best_gain = float(costs[kb]), lengths[kb], gains[kb]
         if best_flat is not None and params.elite > 0:
             _kernels.deposit(tau, cols, best_flat, best_flat.size, params.elite * unit / best_cost)
-        np.clip(tau, params.tau_min, params.tau_max, out=tau)
+        if params.alpha == 1.0:
+            with _kernels.LAUNCH:
+                _kernels.clip_and_weigh(tau, eta, params.tau_min, params.tau_max, choice)
+        else:
+            np.clip(tau, params.tau_min, params.tau_max, out=tau)
+            choice = eta * tau**params.alpha
         mean = float(lengths[arrived].mean()) if arrived.any() else math.nan
         record[it] = (best_cost, best_length, mean, int(arrived.sum()))
         done = it + 1
         if params.patience and it - improved_at >= params.patience and best_flat is not None:
             done = params.iterations  # stagnated: the round's remaining iterations are skipped
+        if params.patience and share == 0.0 and best_length <= optimal * (1.0 + 1e-9):
+            # Nothing to gather, so the cost is the length, and the best is the shortest
+            # route there is: no later ant can beat it (docs/PLANNER.md section 5).
+            done = params.iterations
         if callback is not None and callback(done, params.iterations, best_length) is False:
             raise PlanCancelled(f"cancelled after iteration {it + 1} of {params.iterations}")
         if done == params.iterations:

@@ -195,7 +195,7 @@ def test_compiled_colony_matches_the_plain_python_oracle(family: str, size: int,
         use_risk=True,
     )
     info = np.where(f.crop, 0.1 * drought + 0.4 * np.maximum(wmap, 0), 0.0) + 0 * ones
-    params = ColonyParams(ants=15, iterations=8)
+    params = ColonyParams(ants=15, iterations=8, patience=0)  # the oracle runs all K
     fast = run_colony(
         f, f.start, f.target, eta, info, params, np.random.default_rng(seed), kappa=0.5
     )
@@ -233,7 +233,8 @@ def test_same_seed_same_plan_other_seed_other_walks() -> None:
 
 def test_convergence_record_and_iterations_to_converge() -> None:
     f = generate("square-spiral", 30, seed=0)
-    r = plan(f, f.start, f.target, params=small_params(30, 25), seed=0).rounds[0]
+    every = PlanParams(colony=ColonyParams(ants=30, iterations=25, patience=0))
+    r = plan(f, f.start, f.target, params=every, seed=0).rounds[0]
     c = r.convergence
     assert len(c.best_cost) == 25 and (np.diff(c.best_cost) <= 0).all()
     assert ((c.arrived >= 0) & (c.arrived <= 30)).all()
@@ -358,7 +359,10 @@ def test_the_move_bound_makes_a_straying_ant_lost() -> None:
 
 
 def test_a_round_ends_once_its_best_route_stagnates() -> None:
-    f = generate("dense-obstacles", 30, seed=0)
+    # A field with a history: the ants gather information, so the best cost can go below
+    # the shortest route's length and only stagnation ends the round early.
+    f = generate("farm-small", 30, seed=1)
+    history = FieldState(np.ones(f.shape, dtype=np.int64), np.full(f.shape, 0.5), 0.5)
     seen: list[tuple[int, int]] = []
 
     def progress(done: int, total: int, best: float) -> None:
@@ -367,8 +371,10 @@ def test_a_round_ends_once_its_best_route_stagnates() -> None:
     def colony(patience: int) -> PlanParams:
         return PlanParams(colony=ColonyParams(ants=20, iterations=100, patience=patience))
 
-    stopped = plan(f, *f.ends(), params=colony(5), seed=0, callback=progress).rounds[0]
-    full = plan(f, *f.ends(), params=colony(0), seed=0).rounds[0]
+    stopped = plan(f, *f.ends(), params=colony(5), seed=0, state=history, callback=progress).rounds[
+        0
+    ]
+    full = plan(f, *f.ends(), params=colony(0), seed=0, state=history).rounds[0]
     ran = len(stopped.convergence.best_cost)
     best = stopped.convergence.best_cost
     assert ran < 100 and len(full.convergence.best_cost) == 100
@@ -378,3 +384,21 @@ def test_a_round_ends_once_its_best_route_stagnates() -> None:
     # ... walked the same ants as the full run until then, and says the round is done.
     np.testing.assert_array_equal(best, full.convergence.best_cost[:ran])
     assert seen[-1] == (100, 100) and seen[-2] == (ran - 1, 100)
+
+
+def test_a_round_with_nothing_to_gather_ends_at_the_shortest_route() -> None:
+    # Round 1 weighs distance and obstacles only: its cost is the length, and once the
+    # best is the optimum no ant can beat it; the round ends there, with the same route
+    # the full run ends with.
+    f = generate("dense-obstacles", 30, seed=0)
+
+    def colony(patience: int) -> PlanParams:
+        return PlanParams(colony=ColonyParams(ants=20, iterations=100, patience=patience))
+
+    stopped = plan(f, *f.ends(), params=colony(30), seed=0).rounds[0]
+    full = plan(f, *f.ends(), params=colony(0), seed=0).rounds[0]
+    lengths = full.convergence.best_length
+    first_optimal = int(np.argmax(lengths <= full.optimal_length * (1 + 1e-9)))
+    assert lengths[first_optimal] == pytest.approx(full.optimal_length)
+    assert len(stopped.convergence.best_cost) == first_optimal + 1 < 100
+    assert stopped.path.tolist() == full.path.tolist()
