@@ -144,6 +144,59 @@ def path_gain(path, size, rows, cols, radius, info, covered, stamp):  # type: ig
     return gain
 
 
+@njit(cache=True)
+def walk_lane(  # type: ignore[no-untyped-def]
+    nb,
+    choice_weight,
+    start,
+    target,
+    q0,
+    max_moves,
+    seeds,
+    visited,
+    covered,
+    stamp0,
+    paths,
+    sizes,
+    lengths,
+    gains,
+    rows,
+    cols,
+    radius,
+    info,
+    lane,
+    lanes,
+):
+    """Walk ants ``lane, lane + lanes, ...`` of one iteration in this thread; fill their
+    ``sizes`` (-1 lost), ``lengths`` and ``gains``. Ant ``k`` draws from ``seeds[k]``;
+    ``visited`` and ``covered`` are this lane's stamp arrays. ``radius < 0`` skips the
+    information gain (cruise 1 and the classic colony weigh none)."""
+    weights = np.zeros(8)
+    for k in range(lane, paths.shape[0], lanes):
+        stamp = stamp0 + k
+        size = walk_ant(
+            nb,
+            choice_weight,
+            start,
+            target,
+            q0,
+            max_moves,
+            seeds[k],
+            visited,
+            stamp,
+            paths[k],
+            weights,
+        )
+        sizes[k] = size
+        if size > 0:
+            lengths[k] = flat_path_length(paths[k], size, cols)
+            if radius >= 0:
+                gains[k] = path_gain(paths[k], size, rows, cols, radius, info, covered, stamp)
+        else:
+            lengths[k] = np.inf
+            gains[k] = 0.0
+
+
 @njit(cache=True, parallel=True)
 def walk_colony(  # type: ignore[no-untyped-def]
     nb,
@@ -165,41 +218,33 @@ def walk_colony(  # type: ignore[no-untyped-def]
     radius,
     info,
 ):
-    """Walk every ant of one iteration; fill ``sizes`` (-1 lost), ``lengths``, ``gains``.
-
-    Ant ``k`` draws from ``seeds[k]`` and walks in lane ``k % lanes`` (``lanes`` the rows
-    of ``visited`` and ``covered``, one per thread). ``radius < 0`` skips the information
-    gain (cruise 1 and the classic colony weigh none). Call under `LAUNCH`.
-    """
+    """`walk_lane` for every lane at once, a thread each (``lanes`` the rows of
+    ``visited`` and ``covered``). The ants are the same whatever the lanes: each has its
+    own stream and stamps. Call under `LAUNCH`."""
     lanes = visited.shape[0]
-    ants = paths.shape[0]
     for lane in prange(lanes):
-        weights = np.zeros(8)
-        for k in range(lane, ants, lanes):
-            stamp = stamp0 + k
-            size = walk_ant(
-                nb,
-                choice_weight,
-                start,
-                target,
-                q0,
-                max_moves,
-                seeds[k],
-                visited[lane],
-                stamp,
-                paths[k],
-                weights,
-            )
-            sizes[k] = size
-            if size > 0:
-                lengths[k] = flat_path_length(paths[k], size, cols)
-                if radius >= 0:
-                    gains[k] = path_gain(
-                        paths[k], size, rows, cols, radius, info, covered[lane], stamp
-                    )
-            else:
-                lengths[k] = np.inf
-                gains[k] = 0.0
+        walk_lane(
+            nb,
+            choice_weight,
+            start,
+            target,
+            q0,
+            max_moves,
+            seeds,
+            visited[lane],
+            covered[lane],
+            stamp0,
+            paths,
+            sizes,
+            lengths,
+            gains,
+            rows,
+            cols,
+            radius,
+            info,
+            lane,
+            lanes,
+        )
 
 
 @njit(cache=True)

@@ -22,6 +22,11 @@ from planner.optimal import corridor_shortest_path, shortest_path
 
 __all__ = ["ColonyParams", "ColonyResult", "Convergence", "Progress", "run_colony"]
 
+#: An iteration whose ants walk at least this many moves (ants x the optimum's cells)
+#: walks them in parallel threads; a shorter one walks them in this thread, where
+#: starting the threads would cost more than they save (30x30: 0.4 ms an iteration).
+PARALLEL_MOVES = 20_000
+
 #: ``callback(iteration, iterations, best_length)``; return False to cancel the plan.
 Progress = Callable[[int, int, float], "bool | None"]
 
@@ -156,7 +161,9 @@ def run_colony(
     gains = np.zeros(params.ants)
     # Stamps: one per ant and local search, at most 10^8 + 10^4 a round; int32 halves
     # what an ant's walk keeps in cache on a large field.
-    lanes = min(params.ants, numba.get_num_threads())
+    # Threads pay off only when an iteration's walks are long (docs/planner.md).
+    parallel = params.ants * optimal >= PARALLEL_MOVES
+    lanes = min(params.ants, numba.get_num_threads()) if parallel else 1
     visited = np.zeros((lanes, n), dtype=np.int32)
     covered = np.zeros((lanes, n), dtype=np.int32)
     info = np.ascontiguousarray(info, dtype=np.float64).ravel()
@@ -171,27 +178,31 @@ def run_colony(
 
     for it in range(params.iterations):
         seeds = rng.integers(0, 2**63, size=params.ants)
-        with _kernels.LAUNCH:
-            _kernels.walk_colony(
-                nb,
-                choice,
-                s,
-                t,
-                float(params.q0),
-                n if max_moves is None else max_moves,
-                seeds,
-                visited,
-                covered,
-                stamp,
-                paths,
-                sizes,
-                lengths,
-                gains,
-                rows,
-                cols,
-                spray_radius if share > 0 else -1,
-                info,
-            )
+        walk = (
+            nb,
+            choice,
+            s,
+            t,
+            float(params.q0),
+            n if max_moves is None else max_moves,
+            seeds,
+            visited,
+            covered,
+            stamp,
+            paths,
+            sizes,
+            lengths,
+            gains,
+            rows,
+            cols,
+            spray_radius if share > 0 else -1,
+            info,
+        )
+        if parallel:
+            with _kernels.LAUNCH:
+                _kernels.walk_colony(*walk)
+        else:
+            _kernels.walk_lane(*walk[:7], visited[0], covered[0], *walk[9:], 0, 1)
         stamp += params.ants
         arrived = sizes > 0
         costs = lengths * (1.0 - share * gains)
@@ -223,12 +234,12 @@ def run_colony(
                 best_cost, best_length, best_gain = float(costs[kb]), lengths[kb], gains[kb]
         if best_flat is not None and params.elite > 0:
             _kernels.deposit(tau, cols, best_flat, best_flat.size, params.elite * unit / best_cost)
-        if params.alpha == 1.0:
+        if parallel and params.alpha == 1.0:
             with _kernels.LAUNCH:
                 _kernels.clip_and_weigh(tau, eta, params.tau_min, params.tau_max, choice)
         else:
             np.clip(tau, params.tau_min, params.tau_max, out=tau)
-            choice = eta * tau**params.alpha
+            choice = eta * tau if params.alpha == 1.0 else eta * tau**params.alpha
         mean = float(lengths[arrived].mean()) if arrived.any() else math.nan
         record[it] = (best_cost, best_length, mean, int(arrived.sum()))
         done = it + 1

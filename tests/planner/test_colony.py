@@ -153,19 +153,23 @@ def test_each_ants_stream_is_the_same_compiled_and_in_python() -> None:
     assert compiled_state == state
 
 
-def test_the_plan_is_the_same_on_one_thread_or_many() -> None:
+def test_the_plan_is_the_same_on_one_thread_or_many(monkeypatch: pytest.MonkeyPatch) -> None:
+    # In this thread (a small field's walks), and in parallel lanes on one thread or all.
+    from planner import colony
+
     f = generate("dense-obstacles", 30, seed=2)
     before = numba.get_num_threads()
+    paths = []
     try:
-        paths = []
-        for threads in (1, before):
+        for threshold, threads in ((10**12, before), (0, 1), (0, before)):
+            monkeypatch.setattr(colony, "PARALLEL_MOVES", threshold)
             numba.set_num_threads(threads)
             r = plan(f, f.start, f.target, rounds=2, params=small_params(17, 6), seed=5)
             paths.append([rd.path.tolist() for rd in r.rounds])
     finally:
         numba.set_num_threads(before)
     assert before > 1  # the machines this runs on have two cores or more
-    assert paths[0] == paths[1]
+    assert paths[0] == paths[1] == paths[2]
 
 
 @pytest.mark.parametrize(
