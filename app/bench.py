@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from planner import ColonyParams, PlanParams, drought_truth, plan
+from planner import ColonyParams, PlanParams, drought_truth, load_kernels, plan
 
 # The engine's parts, timed on their own: implementation, imported from their modules.
 from planner.colony import run_colony
@@ -35,6 +35,7 @@ def warm_up() -> float:
     """Seconds to load (or compile) the numba kernels: reported apart from the timings."""
     began = time.perf_counter()
     f = generate("dense-obstacles", 20, seed=0)
+    load_kernels()
     # Seeded: two ants of one iteration sometimes all got lost (SearchError).
     plan(f, *f.ends(), params=PlanParams(colony=ColonyParams(ants=10, iterations=2)), seed=0)
     return time.perf_counter() - began

@@ -9,8 +9,9 @@ the terrain codes), where they lie (`GeoReference`), planning (`plan` with `Plan
 `Convergence`), a field's state between cruises (`FieldState`, `after_cruise`,
 `drought_grid`, where its values come from `drought_basis`, `drought_truth`), water
 (`irrigation_plan`, its `ACTIONS`, `irrigated_mask`), routes on the grid (`shortest_path`,
-`require_reachable`), where a campaign's next cruise should end (`choose_target`), and
-the errors.
+`require_reachable`), where a campaign's next cruise should end (`choose_target`),
+`load_kernels` (the compiled loops loaded before the first plan needs them), and the
+errors.
 The rover side has its own public modules: `planner.vehicle` (PX4's Ackermann rover),
 `planner.route` (a round as the rover drives it), `planner.clearance`, `planner.dubins`;
 `planner.maps` holds the bundled maps and benchmark families and `planner.season` the
@@ -25,7 +26,7 @@ its module when you mean to (the benchmark and the tests do).
 (0, 0)
 """
 
-from planner.colony import ColonyParams, Convergence
+from planner.colony import ColonyParams, Convergence, load_kernels
 from planner.cruise import (
     BASIS_NAMES,
     Algorithm,
@@ -117,6 +118,7 @@ __all__ = [
     "drought_truth",
     "irrigated_mask",
     "irrigation_plan",
+    "load_kernels",
     "load_map",
     "parse_text",
     "plan",

@@ -20,7 +20,14 @@ from planner.errors import ParameterError, PlanCancelled, SearchError
 from planner.grid import Cell, FieldGrid
 from planner.optimal import corridor_shortest_path, shortest_path
 
-__all__ = ["ColonyParams", "ColonyResult", "Convergence", "Progress", "run_colony"]
+__all__ = [
+    "ColonyParams",
+    "ColonyResult",
+    "Convergence",
+    "Progress",
+    "load_kernels",
+    "run_colony",
+]
 
 #: An iteration whose ants walk at least this many moves (ants x the optimum's cells)
 #: walks them in parallel threads; a shorter one walks them in this thread, where
@@ -131,6 +138,7 @@ def run_colony(
     kappa: float = 0.0,
     max_moves: int | None = None,
     optimal: float | None = None,
+    parallel: bool | None = None,
     callback: Progress | None = None,
 ) -> ColonyResult:
     """Run ``params.iterations`` iterations of ``params.ants`` ants from a fresh colony.
@@ -141,7 +149,8 @@ def run_colony(
     moves (default ``rows * cols``; `plan` passes `moves_allowed`). ``optimal`` is the
     shortest route's length in cells (found here when not given): an ant deposits
     ``Q * optimal / J``, so pheromone has one scale on every field size (docs/PLANNER.md
-    section 5).
+    section 5). ``parallel`` walks the ants in threads or in this one (None: threads when an
+    iteration's walks make `PARALLEL_MOVES` moves or more); the result is the same.
     """
     began = time.perf_counter()
     if optimal is None:
@@ -162,7 +171,8 @@ def run_colony(
     # Stamps: one per ant and local search, at most 10^8 + 10^4 a round; int32 halves
     # what an ant's walk keeps in cache on a large field.
     # Threads pay off only when an iteration's walks are long (docs/planner.md).
-    parallel = params.ants * optimal >= PARALLEL_MOVES
+    if parallel is None:
+        parallel = params.ants * optimal >= PARALLEL_MOVES
     lanes = min(params.ants, numba.get_num_threads()) if parallel else 1
     visited = np.zeros((lanes, n), dtype=np.int32)
     covered = np.zeros((lanes, n), dtype=np.int32)
@@ -272,3 +282,41 @@ def run_colony(
         convergence,
         time.perf_counter() - began,
     )
+
+
+def load_kernels() -> None:
+    """Run every compiled kernel once, on a 3x3 field, in this thread and in threads.
+
+    numba then loads them from its disk cache (or compiles them, the first time on a
+    machine): a process that calls this, and every process forked from it, plans its
+    first iteration without that wait (`app.jobs.preload`, `fieldant bench`).
+    """
+    from planner.factors import map_factors, move_weights
+    from planner.grid import parse_text
+
+    field = parse_text("...\n...\n...")
+    ones = np.ones(field.shape)
+    eta = move_weights(
+        field,
+        map_factors(field),
+        (2, 2),
+        weights=(0.5, 0.5, 0.0, 0.0),
+        beta=1.0,
+        wmap=ones,
+        drought=ones,
+        loss_unexplored=1.0,
+        use_risk=False,
+    )
+    for parallel in (False, True):
+        params = ColonyParams(ants=10, iterations=1)
+        run_colony(
+            field,
+            (0, 0),
+            (2, 2),
+            eta,
+            ones,
+            params,
+            np.random.default_rng(0),
+            kappa=0.5,
+            parallel=parallel,
+        )

@@ -30,7 +30,10 @@ def test_plan_json_has_the_documented_shape() -> None:
     assert r1["path"][0] == [0, 2] and r1["path"][-1] == [39, 38]
     assert r1["ratio"] == pytest.approx(r1["length"] / r1["optimal_length"], rel=1e-5)
     assert 0 < r1["coverage"] <= r1["total_coverage"] <= r2["total_coverage"] <= 1
-    assert len(r1["convergence"]) == 10
+    # Round 1 has nothing to gather: it ends once its best is the shortest route.
+    ran = len(r1["convergence"])
+    assert ran == 10 or (ran < 10 and r1["ratio"] == pytest.approx(1.0))
+    assert len(r2["convergence"]) == 10
     assert set(r1["convergence"][0]) == {"iteration", "best", "mean", "arrived"}
     for key in ("litres", "refills", "iterations_to_converge", "seconds"):
         assert key in r1

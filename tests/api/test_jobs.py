@@ -177,7 +177,15 @@ def test_a_job_over_the_memory_limit_is_stopped_and_says_why(settings: Settings)
 def _planner_kernels_loaded() -> bool:
     from planner import _kernels
 
-    kernels = (_kernels.walk_colony, _kernels.deposit_all, _kernels.deposit, _kernels.path_gain)
+    kernels = (
+        _kernels.walk_colony,
+        _kernels.walk_lane,
+        _kernels.clip_and_weigh,
+        _kernels.deposit_all,
+        _kernels.deposit,
+        _kernels.path_gain,
+        _kernels.unwind,
+    )
     return all(k.signatures for k in kernels)
 
 

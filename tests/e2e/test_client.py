@@ -215,7 +215,10 @@ def test_a_generated_client_walks_the_whole_api(
     assert done.status == models.PlanStatus.DONE and len(done.results) == 2
     for number, result in enumerate(done.results, start=1):
         assert result.round_ == number and result.path[0] == [0, 2] and result.path[-1] == [6, 11]
-        assert len(result.convergence) == 10 and result.drive is not None
+        # Round 1 has nothing to gather: it ends once its best is the shortest route.
+        ran = len(result.convergence)
+        assert ran == 10 or (number == 1 and ran < 10 and result.ratio == pytest.approx(1.0))
+        assert result.drive is not None
         assert result.litres == pytest.approx(sum(s.litres for s in result.irrigation), rel=1e-3)
     plans = module(gen, "api.plans.list_plans").sync_detailed(client=client, field_id=field.id)
     listed = parsed(plans, 200, "PagePlanRead")

@@ -153,23 +153,42 @@ def test_each_ants_stream_is_the_same_compiled_and_in_python() -> None:
     assert compiled_state == state
 
 
-def test_the_plan_is_the_same_on_one_thread_or_many(monkeypatch: pytest.MonkeyPatch) -> None:
-    # In this thread (a small field's walks), and in parallel lanes on one thread or all.
-    from planner import colony
-
+def test_the_plan_is_the_same_on_one_thread_or_many() -> None:
+    # In this thread, and in parallel lanes on one thread or all of them.
     f = generate("dense-obstacles", 30, seed=2)
+    nb_eta = move_weights(
+        f,
+        map_factors(f),
+        f.target,
+        weights=(0.25, 0.25, 0.1, 0.4),
+        beta=1.0,
+        wmap=np.ones(f.shape),
+        drought=np.full(f.shape, 0.5),
+        loss_unexplored=0.5,
+        use_risk=True,
+    )
+    info = np.where(f.traversable, 0.3, 0.0)
     before = numba.get_num_threads()
-    paths = []
+    runs = []
     try:
-        for threshold, threads in ((10**12, before), (0, 1), (0, before)):
-            monkeypatch.setattr(colony, "PARALLEL_MOVES", threshold)
+        for parallel, threads in ((False, before), (True, 1), (True, before)):
             numba.set_num_threads(threads)
-            r = plan(f, f.start, f.target, rounds=2, params=small_params(17, 6), seed=5)
-            paths.append([rd.path.tolist() for rd in r.rounds])
+            r = run_colony(
+                f,
+                f.start,
+                f.target,
+                nb_eta,
+                info,
+                ColonyParams(ants=17, iterations=6),
+                np.random.default_rng(5),
+                kappa=0.5,
+                parallel=parallel,
+            )
+            runs.append((r.path.tolist(), r.convergence.best_cost.tolist()))
     finally:
         numba.set_num_threads(before)
     assert before > 1  # the machines this runs on have two cores or more
-    assert paths[0] == paths[1] == paths[2]
+    assert runs[0] == runs[1] == runs[2]
 
 
 @pytest.mark.parametrize(

@@ -192,7 +192,10 @@ def test_px4_drives_a_campaign_that_chooses_its_ends(sitl: dict[str, Any]) -> No
     # rover rolls on up to a metre or two after a mission ends (docs/rover.md).
     for plan_id, (start, _) in zip(campaign["plan_ids"], ends, strict=True):
         planned_start = api.get(f"/api/plans/{plan_id}").json()["start"]
-        assert np.hypot(*np.subtract(start, np.add(planned_start, 0.5))) < 1.5
+        # The cell's centre is up to 0.71 m from where the rover stood, and PX4's rover
+        # coasts about 1 m after a mission (0.6 m/s slowing to 0.06 in 3 s): a run under
+        # load measured 1.51 m.
+        assert np.hypot(*np.subtract(start, np.add(planned_start, 0.5))) < 2.0
     assert np.hypot(*np.subtract(second_start, first_end)) < 3.0  # no drive in between
     watered = [{tuple(x) for x in c["irrigated"] if grid.crop[tuple(x)]} for c in cruises]
     left = {tuple(x) for x in np.argwhere(grid.crop).tolist()} - watered[0]
