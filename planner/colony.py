@@ -168,12 +168,12 @@ def run_colony(
     sizes = np.zeros(params.ants, dtype=np.int64)
     lengths = np.zeros(params.ants)
     gains = np.zeros(params.ants)
-    # Stamps: one per ant and local search, at most 10^8 + 10^4 a round; int32 halves
-    # what an ant's walk keeps in cache on a large field.
     # Threads pay off only when an iteration's walks are long (docs/planner.md).
     if parallel is None:
         parallel = params.ants * optimal >= PARALLEL_MOVES
     lanes = min(params.ants, numba.get_num_threads()) if parallel else 1
+    # Stamps: one per ant and local search, at most 10^8 + 10^4 a round; int32 halves
+    # what an ant's walk keeps in cache on a large field. A lane (thread) has its own.
     visited = np.zeros((lanes, n), dtype=np.int32)
     covered = np.zeros((lanes, n), dtype=np.int32)
     info = np.ascontiguousarray(info, dtype=np.float64).ravel()

@@ -17,6 +17,11 @@ export function when(iso) {
   return `${p.year}-${p.month}-${p.day} ${p.hour}:${p.minute} ${p.timeZoneName}`;
 }
 
+/** What a drive will take, as the page says it everywhere: "45 m, about 1 min, 32.3 litres". */
+export function driveText(metres, seconds, litres) {
+  return `${metres.toFixed(0)} m, about ${Math.max(1, Math.round(seconds / 60))} min, ${litres.toFixed(1)} litres`;
+}
+
 /** The states a job or campaign ends in: a progress event may carry one before "end" does. */
 export const ENDED = new Set(["done", "complete", "failed", "cancelled", "interrupted"]);
 

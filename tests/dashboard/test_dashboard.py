@@ -158,7 +158,16 @@ def test_map_to_plan_to_rover_to_recorded_cruise(
     page.click("#upload-mission")
     page.wait_for_selector("#confirm-upload[open]")
     text = page.text_content("#confirm-text")
-    assert "waypoints" in text and headline in text
+    # The dialog says what the mission will do: routed for the rover's real heading, it
+    # can differ a little from the plan's headline, and then the dialog says so.
+    p = httpx.get(f"{stack['url']}/api/plans/{plan['id']}/rounds/1/mission/preview").json()
+    mission = (
+        f"{p['distance_m']:.0f} m, about {max(1, round(p['seconds'] / 60))} min, "
+        f"{p['litres']:.1f} litres"
+    )
+    assert "waypoints (" in text and f"stops), {mission}." in text
+    assert (mission == headline) == (f"The plan said {headline}:" not in text)
+    assert p["litres"] == pytest.approx(drive["litres"], rel=0.05)
     page.click("#confirm-ok")
     page.wait_for_function(
         "document.getElementById('mission-state').textContent.includes('verified')", timeout=20_000

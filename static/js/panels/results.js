@@ -3,7 +3,7 @@
 import { api, listAll } from "../api.js";
 import { convergenceChart } from "../charts.js";
 import { gridOf } from "../map.js";
-import { $, ask, emit, on, state } from "../store.js";
+import { $, ask, driveText, emit, on, state } from "../store.js";
 
 let map;
 
@@ -111,11 +111,12 @@ function driveLayer(drive) {
   };
 }
 
-/** The headline: what the rover will do (the upload dialog and the mission say the same). */
+/** The headline: what the rover will do (the upload dialog says it again, or how the
+ * mission, routed for the rover's real heading, differs). */
 function driveRows(r) {
   if (!r.drive) return [["drive", `none: ${r.drive_error ?? "not planned"}`]];
-  const d = r.drive, minutes = Math.max(1, Math.round(d.seconds / 60));
-  return [["rover drives", `${d.metres.toFixed(0)} m, about ${minutes} min, ${d.litres.toFixed(1)} litres, ${r.refills} refill trip(s)`]];
+  const d = r.drive;
+  return [["rover drives", `${driveText(d.metres, d.seconds, d.litres)}, ${r.refills} refill trip(s)`]];
 }
 
 /** Plans whose results can stand side by side: same ends, rounds, continuation, and made

@@ -2,7 +2,7 @@
 // confirmation, start, stop, and the end of a mission with its cruise.
 import { api, say } from "../api.js";
 import { gridOf } from "../map.js";
-import { $, emit, on, state } from "../store.js";
+import { $, driveText, emit, on, state } from "../store.js";
 
 let map;
 
@@ -98,8 +98,13 @@ async function uploadMission() {
   const plan = state.plan;
   try {
     const p = await api(`/plans/${plan.id}/rounds/${state.round}/mission/preview`);
-    const minutes = Math.max(1, Math.round(p.seconds / 60));
-    $("confirm-text").textContent = `Plan #${plan.id}, round ${state.round}: ${p.waypoints} waypoints (${p.count} mission items, ${p.stops} stops), ${p.distance_m.toFixed(0)} m, about ${minutes} min, ${p.litres.toFixed(1)} litres.`;
+    // The mission is routed for the rover's real heading: a start turn can add a little
+    // to the plan's forecast, and the dialog says so rather than show two numbers silently.
+    const mission = driveText(p.distance_m, p.seconds, p.litres);
+    const d = plan.results?.[state.round - 1]?.drive;
+    const planned = d ? driveText(d.metres, d.seconds, d.litres) : mission;
+    const differs = planned === mission ? "" : ` The plan said ${planned}: the mission is routed from the way the rover faces now.`;
+    $("confirm-text").textContent = `Plan #${plan.id}, round ${state.round}: ${p.waypoints} waypoints (${p.count} mission items, ${p.stops} stops), ${mission}.${differs}`;
     const dialog = $("confirm-upload");
     dialog.returnValue = "";
     dialog.showModal();
