@@ -187,8 +187,49 @@ def test_the_plan_is_the_same_on_one_thread_or_many() -> None:
             runs.append((r.path.tolist(), r.convergence.best_cost.tolist()))
     finally:
         numba.set_num_threads(before)
-    assert before > 1  # the machines this runs on have two cores or more
     assert runs[0] == runs[1] == runs[2]
+
+
+@pytest.mark.parametrize("lanes", [2, 3, 5])
+def test_the_ants_walk_the_same_in_any_number_of_lanes(lanes: int) -> None:
+    # Lanes are the threads' share of the ants, each with its own stamps: however many
+    # (more than the machine has threads, too), every ant walks the same path.
+    f = generate("dense-obstacles", 30, seed=3)
+    n = f.shape[0] * f.shape[1]
+    nb = f.neighbours()
+    eta = np.where(nb >= 0, 1.0, 0.0)
+    info = np.where(f.traversable, 0.2, 0.0).ravel()
+    seeds = np.random.default_rng(lanes).integers(0, 2**63, size=11)
+    s, t = f.start[0] * f.shape[1] + f.start[1], f.target[0] * f.shape[1] + f.target[1]
+
+    def walk(k: int):  # type: ignore[no-untyped-def]
+        paths = np.zeros((11, n + 1), dtype=np.int64)
+        sizes, lengths, gains = np.zeros(11, dtype=np.int64), np.zeros(11), np.zeros(11)
+        visited, covered = np.zeros((k, n), dtype=np.int32), np.zeros((k, n), dtype=np.int32)
+        with _kernels.LAUNCH:
+            _kernels.walk_colony(
+                nb,
+                eta,
+                s,
+                t,
+                0.2,
+                n,
+                seeds,
+                visited,
+                covered,
+                1,
+                paths,
+                sizes,
+                lengths,
+                gains,
+                *f.shape,
+                1,
+                info,
+            )
+        return [paths[a, : sizes[a]].tolist() for a in range(11)], gains.tolist()
+
+    one = walk(1)
+    assert any(len(p) > 1 for p in one[0]) and walk(lanes) == one
 
 
 @pytest.mark.parametrize(
