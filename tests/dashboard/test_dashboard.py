@@ -53,10 +53,24 @@ IN_VIEW = """(id) => {
 }"""
 
 
+LAYOUT = """() => Object.fromEntries(['map-panel', 'map', 'rover-state'].map((id) => {
+  const r = document.getElementById(id).getBoundingClientRect();
+  return [id, [Math.round(r.top), Math.round(r.bottom)]];
+}).concat([['scroll', document.scrollingElement.scrollTop], ['height', innerHeight]]))"""
+
+
 def map_and_rover_in_view(page: Any) -> bool:
-    """Scrolled to the rover's status, is the map still in view beside it?"""
-    page.locator("#rover-state").scroll_into_view_if_needed()
-    return bool(page.evaluate(IN_VIEW, "rover-state") and page.evaluate(IN_VIEW, "map"))
+    """Scrolled to the rover's status as the browser scrolls to anything (an anchor, a
+    focused control: ``scrollIntoView``, which keeps clear of the sticky map), is the map
+    still in view beside it? Scrolled again if the page was still settling (a panel that
+    grew after the first scroll); the layout is printed when it never is."""
+    for _ in range(3):
+        page.evaluate("document.getElementById('rover-state').scrollIntoView({block: 'center'})")
+        if page.evaluate(IN_VIEW, "rover-state") and page.evaluate(IN_VIEW, "map"):
+            return True
+        page.wait_for_timeout(300)
+    print("layout (top, bottom):", page.evaluate(LAYOUT))
+    return False
 
 
 def click_cell(page: Any, r: int, c: int) -> None:
