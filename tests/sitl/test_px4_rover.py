@@ -197,13 +197,22 @@ def test_px4_drives_a_campaign_that_chooses_its_ends(sitl: dict[str, Any]) -> No
         # load measured 1.51 m.
         assert np.hypot(*np.subtract(start, np.add(planned_start, 0.5))) < 2.0
     assert np.hypot(*np.subtract(second_start, first_end)) < 3.0  # no drive in between
+    # Crop the first cruise left unexplored: neither watered nor read by its sensor (a
+    # cell it drove over at a dose of 0 was read, so it is explored: the chooser's rule,
+    # `planner.choose_target`).
+    readings, url = [], f"/api/fields/{field['id']}/readings?limit=500"
+    while url:
+        page = api.get(url).json()
+        readings += page["items"]
+        url = page["next"]
+    read = {(x["row"], x["col"]) for x in readings if x["cruise_id"] == cruises[0]["id"]}
     watered = [{tuple(x) for x in c["irrigated"] if grid.crop[tuple(x)]} for c in cruises]
-    left = {tuple(x) for x in np.argwhere(grid.crop).tolist()} - watered[0]
-    if left:  # the second cruise goes for crop the first did not reach
-        assert watered[1] & left, "the second cruise reached none of the crop the first left"
-    else:  # the first reached it all: the second goes for the driest crop
-        target = api.get(f"/api/plans/{campaign['plan_ids'][1]}").json()["target"]
-        assert grid.crop[tuple(target)]
+    left = {tuple(x) for x in np.argwhere(grid.crop).tolist()} - watered[0] - read
+    target = tuple(api.get(f"/api/plans/{campaign['plan_ids'][1]}").json()["target"])
+    if left:  # the second cruise goes for crop the first did not explore
+        assert target in left, f"the second cruise aimed at {target}, not into {left}"
+    else:  # the first explored it all: the second goes for the driest crop
+        assert grid.crop[target]
 
 
 def test_px4_refusals_are_reported_in_its_own_words(sitl: dict[str, Any]) -> None:
