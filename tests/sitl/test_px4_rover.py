@@ -40,7 +40,12 @@ FIELD = [
     "~~..............",
     "~~..............",
 ]
-START, TARGET = (6, 5), (1, 14)
+# The target has room to turn round (3 m to the edge and to obstacles all round, the rule
+# `planner.choose_target` keeps): the campaign test sets off from where this test's rover
+# stopped, and PX4 coasts up to 1.5 m past a mission's end. The target was (1, 14) once:
+# a rover that coasted into the corner cell (0, 15) facing 18 deg could not turn out
+# within the headland, and the campaign was refused "turn the rover by hand" (a CI run).
+START, TARGET = (6, 5), (3, 12)
 LAT0, LON0 = 20.0586, 110.3238
 INSTANCE = 3
 
@@ -150,7 +155,8 @@ def test_px4_drives_the_default_plan_and_the_cruise_is_recorded(sitl: dict[str, 
 
 def test_px4_drives_a_campaign_that_chooses_its_ends(sitl: dict[str, Any]) -> None:
     """Two cruises in a row on a fresh field, each planned when the one before it is
-    recorded, from where PX4's rover stands (where the test before left it, or home)
+    recorded, from where PX4's rover stands (where the test before left it, beside
+    `TARGET`, or home)
     into the crop no cruise has reached: both driven to the end, the second setting off
     where the first stopped, each off water and obstacles and with its forecast water."""
     api: httpx.Client = sitl["api"]
