@@ -51,6 +51,9 @@ class Settings(BaseSettings):
     #: seconds a rover may stand still while its mission should drive it before the
     #: mission is stopped as interrupted (stops and the link's own holds excepted)
     rover_stall_timeout_s: float = Field(default=60.0, gt=0, le=3600)
+    #: seconds a start keeps asking while the vehicle denies arming (PX4 does while a
+    #: health check fails, for a moment on a busy machine)
+    rover_arm_wait_s: float = Field(default=10.0, ge=0, le=120)
     acceptance_radius_m: float = Field(default=0.5, gt=0, le=50)
     pump_l_per_s: float = Field(default=0.2, gt=0, le=100)
     pump_actuator_index: int = Field(default=0, ge=0, le=5)

@@ -78,6 +78,7 @@ def _rover_link(settings: Settings, factory: sessionmaker[Session]) -> RoverLink
         rejoin_clearance_m=settings.rover_rejoin_clearance_m,
         edge_m=settings.rover_edge_m,
         stall_timeout_s=settings.rover_stall_timeout_s,
+        arm_wait_s=settings.rover_arm_wait_s,
         pump=PumpWiring(
             servo=settings.pump_servo,
             pwm_off=settings.pump_pwm_off,

@@ -116,6 +116,7 @@ class RoverLink(MissionPilot):
         edge_m: float = 1.5,
         stall_timeout_s: float = 60.0,
         hold_drift_m: float = 1.5,
+        arm_wait_s: float = 10.0,
         pump: PumpWiring | None = None,
         resume: ActiveMission | None = None,
     ) -> None:
@@ -134,6 +135,8 @@ class RoverLink(MissionPilot):
         self.edge_m = edge_m
         #: how far the rover may move during a stop before it is disarmed
         self.hold_drift_m = hold_drift_m
+        #: how long a start tries again while the vehicle denies arming (`_arm`)
+        self.arm_wait_s = arm_wait_s
         self.pump = pump or PumpWiring()
         self._resume = resume
         self._state = RoverState(url=url)
@@ -689,7 +692,7 @@ class RoverLink(MissionPilot):
                 # Always: the armed flag may still say armed just after a disarm (a
                 # campaign's next cruise started within a second of the last one's end,
                 # and the rover sat disarmed in MISSION mode for good).
-                await self.action.arm()
+                await self._arm()
                 await self.mission.start_mission()
                 deadline = time.monotonic() + self.confirm_timeout_s
                 while time.monotonic() < deadline:
@@ -710,6 +713,29 @@ class RoverLink(MissionPilot):
                 self.recording = None
                 raise
             self._set(recording=True)
+
+    async def _arm(self) -> None:
+        """Arm, asking again every second for ``arm_wait_s`` while the vehicle denies it.
+
+        PX4 denies arming while one of its health checks fails, and on a busy machine a
+        check can fail for a moment: a CI run's campaign ended "the rover refused to
+        start: COMMAND_DENIED (Arming denied: Resolve system health failures first)" on a
+        PX4 that armed for the next test a few seconds later. A lasting denial (a safety
+        switch, a kill switch) still ends the start, in the vehicle's own words.
+        """
+        from mavsdk.plugins.action import ActionError, ActionResult
+
+        deadline = time.monotonic() + self.arm_wait_s
+        while True:
+            asked = time.monotonic()
+            try:
+                await self.action.arm()
+                return
+            except ActionError as exc:
+                if exc.result != ActionResult.COMMAND_DENIED or time.monotonic() >= deadline:
+                    raise
+            await asyncio.sleep(1.0)
+            log.info("arming denied (%s): asking again", self._texts_since(asked) or "no words")
 
     async def stop_mission(self, mission_id: int) -> str:
         """Hold the rover, switch the pump off, close the recording as stopped, disarm."""

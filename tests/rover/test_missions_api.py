@@ -447,6 +447,51 @@ def test_a_rover_that_stands_still_mid_mission_ends_it_interrupted(tmp_path: Pat
         assert cruise["status"] == "interrupted" and cruise["extra"]["metres"] > 0
 
 
+def test_a_start_asks_again_while_the_vehicle_denies_arming_for_a_moment(
+    stack: dict[str, Any],
+) -> None:
+    """PX4 denies arming while a health check fails, on a busy machine for a moment (a
+    CI campaign was refused so): the start asks again and the mission runs."""
+    api: httpx.Client = stack["api"]
+    _, plan = planned_round(api)
+    args = rover_args(stack["data"], "--deny-arming", "2")
+    with sim_rover(*args, speedup=4, port=stack["port"]):
+        wait_for(lambda: connected(api), 20, "the rover link")
+        mission = api.post(f"/api/plans/{plan['id']}/rounds/1/mission").json()
+        began = time.monotonic()
+        start = api.post(f"/api/missions/{mission['id']}/start")
+        took = time.monotonic() - began
+        assert start.status_code == 200, start.text
+        assert start.json()["state"] == "running"
+        assert took > 1.5  # denied twice, a second apart, before it armed
+        wait_for(lambda: api.get("/api/rover").json()["armed"], 10, "the rover armed")
+        assert api.post(f"/api/missions/{mission['id']}/stop").status_code == 200
+
+
+def test_a_lasting_arming_denial_fails_the_start_in_the_vehicles_words(tmp_path: Path) -> None:
+    """Denied for longer than FIELDANT_ROVER_ARM_WAIT_S: a 409 in PX4's words, and the
+    mission stays uploaded, to be started again."""
+    with own_server(tmp_path, FIELDANT_ROVER_ARM_WAIT_S="2") as (server, port):
+        with (
+            server.client() as api,
+            sim_rover(*rover_args(tmp_path, "--deny-arming", "100"), speedup=4, port=port),
+        ):
+            _, plan = planned_round(api)
+            wait_for(lambda: connected(api), 20, "the rover link")
+            mission = api.post(f"/api/plans/{plan['id']}/rounds/1/mission").json()
+            began = time.monotonic()
+            start = api.post(f"/api/missions/{mission['id']}/start")
+            took = time.monotonic() - began
+            assert start.status_code == 409, start.text
+            detail = start.json()["detail"]
+            assert detail.startswith("the rover refused to start: COMMAND_DENIED"), detail
+            # The simulator's words end at STATUSTEXT's 50 characters (PX4 sends more in chunks).
+            assert "(Arming denied: Resolve system health failures" in detail, detail
+            assert 2.0 <= took < 8.0  # asked for the two seconds allowed, then gave up
+            assert api.get(f"/api/missions/{mission['id']}").json()["state"] == "uploaded"
+            assert api.get("/api/rover").json()["armed"] is False
+
+
 def test_a_rover_parked_at_the_target_is_driven_to_the_next_start(
     stack: dict[str, Any],
 ) -> None:

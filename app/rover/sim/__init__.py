@@ -76,6 +76,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         default=0,
         help="after N waypoints, the wheels turn no more while the mission stays active",
     )
+    parser.add_argument(
+        "--deny-arming",
+        type=int,
+        default=0,
+        help="refuse the first N arm requests, as PX4 does while a health check fails",
+    )
     parser.add_argument("--no-sensor", action="store_true", help="carry no drought sensor")
     parser.add_argument("--truth-map", help="field map whose drought truth the sensor reads")
     parser.add_argument(
@@ -105,6 +111,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             args.hold_coast,
             args.miss_stop,
             args.stall_after,
+            args.deny_arming,
         ),
         truth=truth,
         sensor=not args.no_sensor,

@@ -60,6 +60,11 @@ class Faults:
     hold_coast: float = 0.0
     miss_stop: bool = False
     stall_after: int = 0
+    #: arm requests refused, as PX4 refuses them while a health check fails
+    deny_arming: int = 0
+
+
+ARMING_DENIED = "Arming denied: Resolve system health failures first"  # PX4's words
 
 
 class SimRover:
@@ -98,6 +103,7 @@ class SimRover:
         self._upload: list[dict[str, Any]] | None = None
         self._upload_count = 0
         self._published = 0
+        self._denials_left = self.faults.deny_arming
 
     def _local(self, lat: float, lon: float) -> tuple[float, float]:
         east, north = self._to_local.transform(lon, lat)
@@ -122,11 +128,13 @@ class SimRover:
         self.telemetry = TelemetryServer(component)
         self.action = ActionServer(component)
         self.direct = MavlinkDirectServer(component)
-        self.action.set_armable(True, True)
+        self.action.set_armable(self._denials_left == 0, self._denials_left == 0)
         self.action.set_disarmable(True, True)
         self._allow_modes()
         self._set_mode_hold()
-        self.action.subscribe_arm_disarm(lambda r, d, _u: self.inbox.put(("arm", d.arm)))
+        self.action.subscribe_arm_disarm(
+            lambda r, d, _u: self.inbox.put(("arm", (int(r) == 1, d.arm)))
+        )
         # MAVSDK's action_server answers every mode command and denies HOLD (PX4 does not);
         # the request still reaches this callback, which holds the rover as PX4 would.
         self.action.subscribe_flight_mode_change(
@@ -472,7 +480,13 @@ class SimRover:
         elif kind == "mode":
             self._on_mode(*payload)
         elif kind == "arm":
-            armed = bool(payload)
+            allowed, armed = payload
+            if not allowed:  # MAVSDK's action_server denied it (not armable)
+                self._say(ARMING_DENIED, critical=True)
+                self._denials_left -= 1
+                if self._denials_left <= 0:
+                    self.action.set_armable(True, True)
+                return
             if armed == self.armed:
                 return  # set_armed_state below calls back: only act on a change
             self._say("Armed by external command" if armed else "Disarmed by external command")
