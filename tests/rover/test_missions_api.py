@@ -447,6 +447,18 @@ def test_a_rover_that_stands_still_mid_mission_ends_it_interrupted(tmp_path: Pat
         assert cruise["status"] == "interrupted" and cruise["extra"]["metres"] > 0
 
 
+def timed_start(
+    api: httpx.Client, plan: dict[str, Any]
+) -> tuple[dict[str, Any], httpx.Response, float]:
+    """Round 1 of ``plan`` uploaded to the linked rover and started: the mission, the
+    start's answer and the seconds it took."""
+    wait_for(lambda: connected(api), 20, "the rover link")
+    mission = api.post(f"/api/plans/{plan['id']}/rounds/1/mission").json()
+    began = time.monotonic()
+    start = api.post(f"/api/missions/{mission['id']}/start")
+    return mission, start, time.monotonic() - began
+
+
 def test_a_start_asks_again_while_the_vehicle_denies_arming_for_a_moment(
     stack: dict[str, Any],
 ) -> None:
@@ -456,11 +468,7 @@ def test_a_start_asks_again_while_the_vehicle_denies_arming_for_a_moment(
     _, plan = planned_round(api)
     args = rover_args(stack["data"], "--deny-arming", "2")
     with sim_rover(*args, speedup=4, port=stack["port"]):
-        wait_for(lambda: connected(api), 20, "the rover link")
-        mission = api.post(f"/api/plans/{plan['id']}/rounds/1/mission").json()
-        began = time.monotonic()
-        start = api.post(f"/api/missions/{mission['id']}/start")
-        took = time.monotonic() - began
+        mission, start, took = timed_start(api, plan)
         assert start.status_code == 200, start.text
         assert start.json()["state"] == "running"
         assert took > 1.5  # denied twice, a second apart, before it armed
@@ -476,12 +484,7 @@ def test_a_lasting_arming_denial_fails_the_start_in_the_vehicles_words(tmp_path:
             server.client() as api,
             sim_rover(*rover_args(tmp_path, "--deny-arming", "100"), speedup=4, port=port),
         ):
-            _, plan = planned_round(api)
-            wait_for(lambda: connected(api), 20, "the rover link")
-            mission = api.post(f"/api/plans/{plan['id']}/rounds/1/mission").json()
-            began = time.monotonic()
-            start = api.post(f"/api/missions/{mission['id']}/start")
-            took = time.monotonic() - began
+            mission, start, took = timed_start(api, planned_round(api)[1])
             assert start.status_code == 409, start.text
             detail = start.json()["detail"]
             assert detail.startswith("the rover refused to start: COMMAND_DENIED"), detail
