@@ -28,6 +28,8 @@ def drive_to_dict(
         "seconds": round(route.seconds, 1),
         "litres": round(route.litres(pump_l_per_s), 3),
         "incursion_m": round(route.incursion, 3),
+        "end_room_m": round(route.end_room, 2),
+        "cramped_end": route.cramped_end,
         "sprayed_cells": int(sprayed.sum()),
         "waypoints": [
             {

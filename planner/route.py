@@ -73,6 +73,10 @@ class Route:
     one sprays their share standing); ``kind[k]`` one of `KINDS`; ``track`` the
     model's drive of the route (holds included) and ``incursion`` the deepest point of it
     inside non-drivable ground, in metres (0 when the track keeps to drivable ground).
+    ``end_room`` is the clearance at the route's last point (`clearance_at`, the field's
+    edge as a wall) and ``turn_radius`` the turns' radius: with less than a turning circle
+    of room (`cramped_end`) a rover that stops there facing an edge or a corner may find
+    no turn out of it for the next cruise (PX4 rolls on up to 1.5 m after a mission).
     """
 
     points: NDArray[np.float64]
@@ -84,6 +88,12 @@ class Route:
     track_cells: NDArray[np.float64]
     incursion: float
     cell_size: float
+    end_room: float
+    turn_radius: float
+
+    @property
+    def cramped_end(self) -> bool:
+        return self.end_room < 2 * self.turn_radius
 
     @property
     def metres(self) -> float:
@@ -586,8 +596,9 @@ def plan_route(
     )
     track_cells = _to_cells(np.stack([track.north, track.east], axis=1), cell)
     depth = -clearance_at(field, track_cells[:, 0], track_cells[:, 1], edge_m=rp.edge_m)
+    points = _to_cells(pts, cell)
     return Route(
-        points=_to_cells(pts, cell),
+        points=points,
         flow=np.array([vx.flow for vx in out]),
         hold=hold,
         hold_flow=np.array([vx.hold_flow for vx in out]),
@@ -596,6 +607,8 @@ def plan_route(
         track_cells=track_cells,
         incursion=float(max(depth.max(initial=0.0), 0.0)),
         cell_size=cell,
+        end_room=float(clearance_at(field, points[-1:, 0], points[-1:, 1])[0]),
+        turn_radius=rp.turn_radius,
     )
 
 

@@ -139,6 +139,14 @@ class Drive(Read):
     seconds: float
     litres: float
     incursion_m: float
+    end_room_m: float | None = Field(
+        default=None, description="metres of drivable ground around the route's end"
+    )
+    cramped_end: bool | None = Field(
+        default=None,
+        description="less room at the end than a turning circle: a rover that stops there "
+        "facing an edge or a corner may have to be turned by hand for the next cruise",
+    )
     sprayed_cells: int
     waypoints: list[DriveWaypoint]
     track: list[LatLon] = Field(description="[lat, lon] of the track, thinned")

@@ -56,6 +56,8 @@ def test_plan_runs_in_the_background_and_reports_every_round(client: TestClient)
             delivered = pump * (s["flow"] * crossing + s["dwell"])
             assert abs(delivered - s["litres"]) < 1e-3 and 0 <= s["flow"] <= 1
     assert r1["drive"]["metres"] >= r1["length_m"] * 0.9 and r1["drive"]["seconds"] > 0
+    # The target (6, 11) is the field's corner: half a metre to two edges, no turning circle.
+    assert r1["drive"]["cramped_end"] is True and 0.3 < r1["drive"]["end_room_m"] < 0.6
     listed = client.get(f"/api/fields/{f['id']}/plans").json()["items"]
     assert [p["id"] for p in listed] == [plan["id"]] and listed[0]["results"] is None
 

@@ -148,6 +148,17 @@ def test_map_to_plan_to_rover_to_recorded_cruise(
     minutes = max(1, round(drive["seconds"] / 60))
     headline = f"{drive['metres']:.0f} m, about {minutes} min, {drive['litres']:.1f} litres"
     assert headline in page.text_content("#metrics")
+    # A round that ends with less room than a turning circle says so; this one has room.
+    assert drive["cramped_end"] is False and "room at the end" not in page.text_content("#metrics")
+    cramped = page.evaluate(
+        """async () => (await import('/js/panels/results.js')).driveRows({refills: 0, drive:
+             {metres: 20, seconds: 60, litres: 2, cramped_end: true, end_room_m: 1.42}})"""
+    )
+    assert cramped[1] == [
+        "room at the end",
+        "1.4 m, less than a turning circle: the rover may have to be turned by hand before"
+        " its next cruise",
+    ]
     refills = [w for w in drive["waypoints"] if w["kind"] == "stop" and w["hold_flow"] == 0]
     assert plan["results"][0]["refills"] >= 1 and len(refills) >= 1
     drawn = page.evaluate("window.fieldantMap.layers.drive")

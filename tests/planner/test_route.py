@@ -93,6 +93,15 @@ def test_a_spur_with_no_room_to_turn_is_cut_short_and_its_cells_stay_dry() -> No
     assert not wet[5:8, 7].any() and wet[8, 2:5].all() and wet[8, 9:12].all()
 
 
+def test_a_route_says_whether_its_end_leaves_room_to_turn_round() -> None:
+    """The clearance at the last point, against a turning circle (2 x 1.5 m)."""
+    by_the_corner = plan_route(OPEN, straight_plan(OPEN, [(1, c) for c in range(5, 13)]))
+    assert by_the_corner.end_room == pytest.approx(clearance_at(OPEN, [1.0], [12.0])[0])
+    assert by_the_corner.end_room < 1.6 and by_the_corner.cramped_end
+    in_the_open = plan_route(OPEN, straight_plan(OPEN, [(5, c) for c in range(2, 8)]))
+    assert in_the_open.end_room > 4.0 and not in_the_open.cramped_end
+
+
 def test_no_room_to_turn_is_an_error_that_names_the_cell() -> None:
     lane = parse_text("#####\n.....\n#####")
     plan = straight_plan(lane, [(1, c) for c in range(0, 5)])

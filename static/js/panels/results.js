@@ -113,10 +113,15 @@ function driveLayer(drive) {
 
 /** The headline: what the rover will do (the upload dialog says it again, or how the
  * mission, routed for the rover's real heading, differs). */
-function driveRows(r) {
+export function driveRows(r) {
   if (!r.drive) return [["drive", `none: ${r.drive_error ?? "not planned"}`]];
   const d = r.drive;
-  return [["rover drives", `${driveText(d.metres, d.seconds, d.litres)}, ${r.refills} refill trip(s)`]];
+  const rows = [["rover drives", `${driveText(d.metres, d.seconds, d.litres)}, ${r.refills} refill trip(s)`]];
+  if (d.cramped_end) {
+    rows.push(["room at the end", `${d.end_room_m.toFixed(1)} m, less than a turning circle: ` +
+      "the rover may have to be turned by hand before its next cruise"]);
+  }
+  return rows;
 }
 
 /** Plans whose results can stand side by side: same ends, rounds, continuation, and made
