@@ -157,7 +157,7 @@ def test_map_to_plan_to_rover_to_recorded_cruise(
     assert cramped[1] == [
         "room at the end",
         "1.4 m, less than a turning circle: the rover may have to be turned by hand before"
-        " its next cruise",
+        " its next cruise (a target farther from edges and obstacles avoids it)",
     ]
     refills = [w for w in drive["waypoints"] if w["kind"] == "stop" and w["hold_flow"] == 0]
     assert plan["results"][0]["refills"] >= 1 and len(refills) >= 1

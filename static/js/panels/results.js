@@ -119,7 +119,8 @@ export function driveRows(r) {
   const rows = [["rover drives", `${driveText(d.metres, d.seconds, d.litres)}, ${r.refills} refill trip(s)`]];
   if (d.cramped_end) {
     rows.push(["room at the end", `${d.end_room_m.toFixed(1)} m, less than a turning circle: ` +
-      "the rover may have to be turned by hand before its next cruise"]);
+      "the rover may have to be turned by hand before its next cruise (a target farther from " +
+      "edges and obstacles avoids it)"]);
   }
   return rows;
 }
