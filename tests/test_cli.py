@@ -153,3 +153,35 @@ def test_simulate_a_season_driven_by_the_simulated_rover() -> None:
     # The same plans, driven: about the planned water, and more metres (turns, refills).
     assert driven["litres"] == pytest.approx(planned["litres"], rel=0.25)
     assert driven["km"] > planned["km"]
+
+
+@pytest.mark.slow
+def test_bench_prints_its_four_tables_and_the_quality_targets(tmp_path: Path) -> None:
+    """``fieldant bench`` as an engineer runs it (one seed, quick): a row for every map,
+    ratios to the optimum that are ratios, and the quality targets (seeded, so the same on
+    every machine; its speed targets are for the reader, not for a test)."""
+    from app.bench import SCALE_MAPS
+    from planner.maps import BENCHMARK_MAPS, FARM_MAPS
+
+    out = tmp_path / "bench.md"
+    done = fieldant("bench", "--quick", "--seeds", "1", "--markdown", str(out))
+    assert done.returncode == 0, done.stderr
+    text = out.read_text()
+    assert done.stdout.strip() == text.strip()
+    tables: list[list[list[str]]] = []
+    for block in re.split(r"\n\s*\n", text):
+        lines = [ln for ln in block.splitlines() if ln.startswith("|") and "---" not in ln]
+        if lines:
+            tables.append([[c.strip() for c in ln.split("|")[1:-1]] for ln in lines[1:]])
+    assert len(tables) == 4  # round 1, farm cruises, speed, farm scale
+    round_one, farms, speed, scale = tables
+    assert [row[0] for row in round_one] == list(BENCHMARK_MAPS)
+    for row in round_one:
+        optimal, *ratios = row[2:7]
+        assert float(optimal) > 0 and all(1.0 <= float(r) < 2.0 for r in ratios), row
+    assert {row[0].split()[0] for row in farms if row[0]} == set(FARM_MAPS)
+    assert [(row[0], row[1]) for row in scale] == [(f, f"{n}x{n}") for f, n, _ in SCALE_MAPS]
+    assert all(1.0 <= float(row[3]) < 1.1 for row in scale), scale
+    assert len(speed) == 3
+    assert re.search(r"Python [\d.]+, compiled [\d.]+: x\d+ faster", text)
+    assert re.search(r"Targets: round 1 met; farm coverage met; speed \w+; farm scale \w+\.", text)
