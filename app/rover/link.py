@@ -718,10 +718,11 @@ class RoverLink(MissionPilot):
         """Arm, asking again every second for ``arm_wait_s`` while the vehicle denies it.
 
         PX4 denies arming while one of its health checks fails, and on a busy machine a
-        check can fail for a moment: a CI run's campaign ended "the rover refused to
-        start: COMMAND_DENIED (Arming denied: Resolve system health failures first)" on a
-        PX4 that armed for the next test a few seconds later. A lasting denial (a safety
-        switch, a kill switch) still ends the start, in the vehicle's own words.
+        check can fail for a moment: a full test run's PX4 campaign ended "the rover
+        refused to start: COMMAND_DENIED (Arming denied: Resolve system health failures
+        first)" while the other test worker kept both cores busy (1 run in 8). A lasting
+        denial (a safety switch, a kill switch) still ends the start, in the vehicle's
+        own words.
         """
         from mavsdk.plugins.action import ActionError, ActionResult
 
