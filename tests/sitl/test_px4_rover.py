@@ -181,8 +181,9 @@ def test_px4_drives_a_campaign_that_chooses_its_ends(sitl: dict[str, Any]) -> No
         api.get(f"/api/fields/{field['id']}/cruises").json()["items"], key=lambda c: c["id"]
     )
     assert [c["status"] for c in cruises] == ["complete", "complete"]
+    plans = [api.get(f"/api/plans/{plan_id}").json() for plan_id in campaign["plan_ids"]]
     ends = []
-    for cruise, mission_id in zip(cruises, campaign["mission_ids"], strict=True):
+    for cruise, mission_id, plan in zip(cruises, campaign["mission_ids"], plans, strict=True):
         mission = api.get(f"/api/missions/{mission_id}").json()
         assert mission["state"] == "complete" and cruise["extra"]["mission_id"] == mission_id
         track = np.array(cruise["extra"]["track"])
@@ -190,18 +191,26 @@ def test_px4_drives_a_campaign_that_chooses_its_ends(sitl: dict[str, Any]) -> No
         ends.append(((r[0], c[0]), (r[-1], c[-1])))
         assert max(-clearance_at(grid, r - 0.5, c - 0.5, edge=False).min(), 0.0) < 0.5
         assert beyond_edge(grid, r - 0.5, c - 0.5).max() < 1.5
+        # Each cruise is planned from the cell the rover stands on when it is planned. The
+        # cell's centre is up to 0.71 m from where the rover stood, and PX4's rover coasts
+        # about 1 m after a mission (0.6 m/s slowing to 0.06 in 3 s): a run under load
+        # measured 1.51 m (docs/rover.md).
+        offset = float(np.hypot(r[0] - plan["start"][0] - 0.5, c[0] - plan["start"][1] - 0.5))
+        assert offset < 2.0
+        # The forecast is measured from that centre and PX4 accepts the last waypoint
+        # NAV_ACC_RAD (0.5 m) short of it; on a short cruise that is most of the route
+        # (a CI run drove 1.24 m of a 1.68 m forecast).
         forecast = mission["forecast"]
-        assert cruise["extra"]["metres"] > 0.8 * forecast["metres"]
+        print(
+            f"\ncampaign cruise {plan['start']} -> {plan['target']}: "
+            f"{cruise['extra']['metres']:.2f} m (forecast {forecast['metres']:.2f} m, "
+            f"set off {offset:.2f} m from the start cell's centre), "
+            f"{cruise['litres']:.2f} L (forecast {forecast['litres']:.2f} L)"
+        )
+        least = min(0.8 * forecast["metres"], forecast["metres"] - offset - 0.5)
+        assert cruise["extra"]["metres"] > least, (plan["start"], plan["target"], offset, forecast)
         assert cruise["litres"] == pytest.approx(forecast["litres"], rel=0.3, abs=0.5)
     (_, first_end), (second_start, _) = ends
-    # Each cruise is planned from the cell the rover stands on when it is planned; PX4's
-    # rover rolls on up to a metre or two after a mission ends (docs/rover.md).
-    for plan_id, (start, _) in zip(campaign["plan_ids"], ends, strict=True):
-        planned_start = api.get(f"/api/plans/{plan_id}").json()["start"]
-        # The cell's centre is up to 0.71 m from where the rover stood, and PX4's rover
-        # coasts about 1 m after a mission (0.6 m/s slowing to 0.06 in 3 s): a run under
-        # load measured 1.51 m.
-        assert np.hypot(*np.subtract(start, np.add(planned_start, 0.5))) < 2.0
     assert np.hypot(*np.subtract(second_start, first_end)) < 3.0  # no drive in between
     # Crop the first cruise left unexplored: neither watered nor read by its sensor (a
     # cell it drove over at a dose of 0 was read, so it is explored: the chooser's rule,
@@ -214,7 +223,7 @@ def test_px4_drives_a_campaign_that_chooses_its_ends(sitl: dict[str, Any]) -> No
     read = {(x["row"], x["col"]) for x in readings if x["cruise_id"] == cruises[0]["id"]}
     watered = [{tuple(x) for x in c["irrigated"] if grid.crop[tuple(x)]} for c in cruises]
     left = {tuple(x) for x in np.argwhere(grid.crop).tolist()} - watered[0] - read
-    target = tuple(api.get(f"/api/plans/{campaign['plan_ids'][1]}").json()["target"])
+    target = tuple(plans[1]["target"])
     if left:  # the second cruise goes for crop the first did not explore
         assert target in left, f"the second cruise aimed at {target}, not into {left}"
     else:  # the first explored it all: the second goes for the driest crop
