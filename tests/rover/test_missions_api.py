@@ -459,6 +459,32 @@ def timed_start(
     return mission, start, time.monotonic() - began
 
 
+def test_the_next_part_asks_again_while_the_vehicle_denies_arming_for_a_moment(
+    stack: dict[str, Any],
+) -> None:
+    """A rover disarmed during a stop (it crept) is armed for the next part; while PX4
+    denies that arming for a moment the link asks again, as at the start, and the mission
+    completes. Denied five times, a second apart, at every arming: more than the four
+    tries an upload of the next part gets."""
+    api: httpx.Client = stack["api"]
+    _, plan = planned_round(api)
+    seen = len(stack["server"].log.read_text())
+    args = rover_args(stack["data"], "--hold-creep", "1.0", "--deny-arming", "5")
+    with sim_rover(*args, speedup=4, port=stack["port"]):
+        mission, start, took = timed_start(api, plan)
+        assert start.status_code == 200, start.text
+        assert took > 4.0  # the start's own arming was denied five times first
+        assert mission["part_count"] > 1
+        done = wait_for(lambda: ended(api, mission["id"]), 180, "the mission to end")
+    assert done["state"] == "complete", done
+    log = stack["server"].log.read_text()[seen:]
+    disarms = log.count("disarming it until the next part")
+    assert disarms >= 1
+    # Five denials asked again at the start and five at each arming after a disarm
+    # (with four tries, a second apart, the part failed "interrupted": tried).
+    assert log.count("arming denied") >= 5 * (1 + disarms)
+
+
 def test_a_start_asks_again_while_the_vehicle_denies_arming_for_a_moment(
     stack: dict[str, Any],
 ) -> None:

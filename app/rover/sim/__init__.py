@@ -80,7 +80,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         "--deny-arming",
         type=int,
         default=0,
-        help="refuse the first N arm requests, as PX4 does while a health check fails",
+        help="refuse N arm requests at every arming, as PX4 does while a health check fails",
     )
     parser.add_argument("--no-sensor", action="store_true", help="carry no drought sensor")
     parser.add_argument("--truth-map", help="field map whose drought truth the sensor reads")

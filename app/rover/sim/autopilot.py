@@ -60,7 +60,8 @@ class Faults:
     hold_coast: float = 0.0
     miss_stop: bool = False
     stall_after: int = 0
-    #: arm requests refused, as PX4 refuses them while a health check fails
+    #: arm requests refused at every arming (the first, and each after a disarm), as
+    #: PX4 refuses them while a health check fails
     deny_arming: int = 0
 
 
@@ -494,6 +495,9 @@ class SimRover:
             self.action.set_armed_state(armed)
             if not armed:
                 self.ex.hold()
+                self._denials_left = self.faults.deny_arming
+                if self._denials_left > 0:
+                    self.action.set_armable(False, False)
 
     def run(self, tick_s: float = 0.05) -> None:
         """Answer messages as they come; drive and publish every ``tick_s`` of wall time."""
