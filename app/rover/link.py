@@ -715,7 +715,8 @@ class RoverLink(MissionPilot):
             self._set(recording=True)
 
     async def _arm(self) -> None:
-        """Arm, asking again every second for ``arm_wait_s`` while the vehicle denies it.
+        """Arm, asking again every second for ``arm_wait_s`` while the vehicle denies it
+        (a start, and the next part after a rover was disarmed in a stop).
 
         PX4 denies arming while one of its health checks fails, and on a busy machine a
         check can fail for a moment: a full test run's PX4 campaign ended "the rover
