@@ -129,7 +129,7 @@ class SimRover:
         self.telemetry = TelemetryServer(component)
         self.action = ActionServer(component)
         self.direct = MavlinkDirectServer(component)
-        self.action.set_armable(self._denials_left == 0, self._denials_left == 0)
+        self._set_armable()
         self.action.set_disarmable(True, True)
         self._allow_modes()
         self._set_mode_hold()
@@ -485,8 +485,7 @@ class SimRover:
             if not allowed:  # MAVSDK's action_server denied it (not armable)
                 self._say(ARMING_DENIED, critical=True)
                 self._denials_left -= 1
-                if self._denials_left <= 0:
-                    self.action.set_armable(True, True)
+                self._set_armable()
                 return
             if armed == self.armed:
                 return  # set_armed_state below calls back: only act on a change
@@ -495,9 +494,13 @@ class SimRover:
             self.action.set_armed_state(armed)
             if not armed:
                 self.ex.hold()
-                self._denials_left = self.faults.deny_arming
-                if self._denials_left > 0:
-                    self.action.set_armable(False, False)
+                self._denials_left = self.faults.deny_arming  # the next arming's
+                self._set_armable()
+
+    def _set_armable(self) -> None:
+        """Armable once this arming's denials (`Faults.deny_arming`) are used up."""
+        armable = self._denials_left <= 0
+        self.action.set_armable(armable, armable)
 
     def run(self, tick_s: float = 0.05) -> None:
         """Answer messages as they come; drive and publish every ``tick_s`` of wall time."""
