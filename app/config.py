@@ -54,6 +54,13 @@ class Settings(BaseSettings):
     #: seconds a start keeps asking while the vehicle denies arming (PX4 does while a
     #: health check fails, for a moment on a busy machine)
     rover_arm_wait_s: float = Field(default=10.0, ge=0, le=120)
+    #: seconds an end (or a Stop) waits for the rover to stand still in HOLD before it
+    #: disarms it anyway (a disarmed SIH rover coasts on almost without friction)
+    rover_brake_timeout_s: float = Field(default=10.0, ge=0, le=120)
+    #: seconds the rover is watched after a mission ends, and the metres it may move
+    #: meanwhile before it is reported, recorded with the cruise and held
+    rover_watch_s: float = Field(default=60.0, ge=0, le=3600)
+    rover_watch_limit_m: float = Field(default=1.0, gt=0, le=100)
     acceptance_radius_m: float = Field(default=0.5, gt=0, le=50)
     pump_l_per_s: float = Field(default=0.2, gt=0, le=100)
     pump_actuator_index: int = Field(default=0, ge=0, le=5)

@@ -7,6 +7,7 @@ import logging
 from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
 from pathlib import Path
+from typing import Any
 
 from fastapi import FastAPI
 from fastapi.staticfiles import StaticFiles
@@ -20,8 +21,11 @@ from app.db import make_engine, session_factory, session_scope
 from app.handlers import BodyLimit, install_fallback, install_handlers
 from app.jobs.runner import LocalWorkerPool
 from app.migrate import upgrade_to_head
-from app.rover.link import LinkHooks, PumpWiring, RoverLink
+from app.rover.control import ControlHooks, RoverControl
+from app.rover.link import PumpWiring
+from app.rover.pilot import PilotLimits
 from app.rover.state import Sample
+from app.services import missions
 from app.services.campaigns import CampaignRunner
 from app.timing import ServerTiming
 from app.work import CpuPool
@@ -47,16 +51,25 @@ def _demo_field(settings: Settings, factory: object) -> None:
             log.info("created the demo field")
 
 
-def _rover_link(settings: Settings, factory: sessionmaker[Session]) -> RoverLink:
-    """The link with hooks that write its track and cruise, and the mission to take up."""
-    from app.services import missions
+def _rover_control(settings: Settings, factory: sessionmaker[Session]) -> RoverControl:
+    """The rover control with hooks that store its progress, track and cruise, and the
+    mission to take up."""
 
     def save_samples(mission_id: int, samples: list[Sample]) -> None:
         with session_scope(factory) as s:
             missions.save_samples(session=s, mission_id=mission_id, samples=samples)
 
-    def finish(mission_id: int, status: str, reason: str | None) -> None:
+    def save_progress(mission_id: int, progress: dict[str, Any]) -> None:
         with session_scope(factory) as s:
+            missions.save_progress(session=s, mission_id=mission_id, progress=progress)
+
+    def finish(mission_id: int, status: str, reason: str | None, driven: bool) -> None:
+        with session_scope(factory) as s:
+            if not driven:
+                missions.end_undriven(
+                    session=s, mission_id=mission_id, status=status, reason=reason
+                )
+                return
             cruise = missions.store_cruise(
                 session=s, settings=settings, mission_id=mission_id, status=status, reason=reason
             )
@@ -64,21 +77,35 @@ def _rover_link(settings: Settings, factory: sessionmaker[Session]) -> RoverLink
                 "recorded cruise %s of mission %s (%s)", cruise and cruise.id, mission_id, status
             )
 
+    def after_end(mission_id: int, moved_m: float, held: bool) -> None:
+        with session_scope(factory) as s:
+            missions.record_after_end(session=s, mission_id=mission_id, moved_m=moved_m, held=held)
+
     with factory() as s:
         live = missions.latest_live(session=s)
         resume = missions.active_of(session=s, mission=live) if live is not None else None
     assert settings.rover_url is not None
-    return RoverLink(
+    return RoverControl(
         settings.rover_url,
-        LinkHooks(save_samples=save_samples, finish=finish),
+        ControlHooks(
+            save_samples=save_samples,
+            save_progress=save_progress,
+            finish=finish,
+            after_end=after_end,
+        ),
+        limits=PilotLimits(
+            lost_timeout_s=settings.rover_lost_timeout_s,
+            off_route_m=settings.rover_off_route_m,
+            keep_out_m=settings.rover_keep_out_m,
+            rejoin_clearance_m=settings.rover_rejoin_clearance_m,
+            stall_timeout_s=settings.rover_stall_timeout_s,
+            brake_timeout_s=settings.rover_brake_timeout_s,
+        ),
         connect_timeout_s=settings.rover_timeout_s,
-        lost_timeout_s=settings.rover_lost_timeout_s,
-        off_route_m=settings.rover_off_route_m,
-        keep_out_m=settings.rover_keep_out_m,
-        rejoin_clearance_m=settings.rover_rejoin_clearance_m,
-        edge_m=settings.rover_edge_m,
-        stall_timeout_s=settings.rover_stall_timeout_s,
         arm_wait_s=settings.rover_arm_wait_s,
+        edge_m=settings.rover_edge_m,
+        watch_s=settings.rover_watch_s,
+        watch_limit_m=settings.rover_watch_limit_m,
         pump=PumpWiring(
             servo=settings.pump_servo,
             pwm_off=settings.pump_pwm_off,
@@ -117,7 +144,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         cpu = CpuPool(settings.cpu_workers)
         rover = None
         if settings.rover_url:
-            rover = _rover_link(settings, factory)
+            rover = _rover_control(settings, factory)
             rover.start()
         campaigns = CampaignRunner(factory, settings, rover, pool, cpu)
         campaigns.start()

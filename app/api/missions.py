@@ -11,7 +11,6 @@ from app.api.paging import WindowDep, page_body
 from app.deps import SettingsDep, WriteAccess
 from app.models import Mission
 from app.rover import exports
-from app.rover.builder import BuiltMission
 from app.schemas.common import Page
 from app.schemas.mission import MissionPreview, MissionRead, MissionUploaded, TransitCreate
 from app.services import driving, fields, missions
@@ -52,7 +51,7 @@ async def upload_mission(
     request: Request, response: Response, settings: SettingsDep, plan_id: int, number: int
 ) -> MissionUploaded:
     """Build the round's mission, upload it, read it back, check the rover accepts it."""
-    mission, built = await driving.upload(
+    sent = await driving.upload(
         factory=_factory(request),
         settings=settings,
         link=request.app.state.rover,
@@ -60,8 +59,8 @@ async def upload_mission(
         number=number,
         cpu=request.app.state.cpu,
     )
-    response.headers["Location"] = f"/api/missions/{mission.id}"
-    return _uploaded(mission, built)
+    response.headers["Location"] = f"/api/missions/{sent.mission.id}"
+    return _uploaded(sent)
 
 
 @router.post(
@@ -81,7 +80,7 @@ async def upload_transit(
     is recorded with no water (its sensor still reads)."""
     with _factory(request)() as s:
         fields.get(session=s, field_id=field_id)
-    mission, built = await driving.transit(
+    sent = await driving.transit(
         factory=_factory(request),
         settings=settings,
         link=request.app.state.rover,
@@ -89,19 +88,20 @@ async def upload_transit(
         to=data.to,
         cpu=request.app.state.cpu,
     )
-    response.headers["Location"] = f"/api/missions/{mission.id}"
-    return _uploaded(mission, built)
+    response.headers["Location"] = f"/api/missions/{sent.mission.id}"
+    return _uploaded(sent)
 
 
-def _uploaded(mission: Mission, built: BuiltMission) -> MissionUploaded:
-    """The upload's answer: the mission and what the rover will do (the forecast)."""
-    forecast = built.forecast()
+def _uploaded(sent: driving.Sent) -> MissionUploaded:
+    """The upload's answer: the mission, what the rover will do (the forecast), and
+    whether the read-back matched what was sent."""
+    forecast = sent.built.forecast()
     return MissionUploaded(
-        **MissionRead.model_validate(mission).model_dump(),
+        **MissionRead.model_validate(sent.mission).model_dump(),
         distance_m=forecast["metres"],
         seconds=forecast["seconds"],
         litres=forecast["litres"],
-        verified=True,
+        verified=sent.verified,
     )
 
 

@@ -1,4 +1,4 @@
-"""The rover's live state, read and streamed."""
+"""The rover's live state, read and streamed, and its Stop."""
 
 from __future__ import annotations
 
@@ -11,9 +11,10 @@ from fastapi import APIRouter, Request
 from fastapi.responses import StreamingResponse
 
 from app.api.contract import errors, event_stream
-from app.rover.link import RoverLink
+from app.deps import WriteAccess
+from app.rover.control import RoverControl
 from app.rover.state import RoverState
-from app.schemas.rover import RoverStateRead
+from app.schemas.rover import RoverHalted, RoverStateRead
 from app.services.driving import require_link
 
 router = APIRouter(tags=["rover"])
@@ -22,10 +23,21 @@ router = APIRouter(tags=["rover"])
 @router.get("/rover", response_model=RoverStateRead)
 async def rover_state(request: Request) -> dict[str, Any]:
     """Link, position, heading, mode, battery, pump, sensor, mission progress and stops."""
-    link: RoverLink | None = request.app.state.rover
+    link: RoverControl | None = request.app.state.rover
     if link is None:
         return {**RoverState().as_dict(), "error": "no rover link is configured"}
     return link.snapshot()
+
+
+@router.post(
+    "/rover/stop", response_model=RoverHalted, dependencies=[WriteAccess], responses=errors(503)
+)
+async def stop_rover(request: Request) -> dict[str, Any]:
+    """Stop the rover whatever it does: the mission on it, in any phase, or with none,
+    pump off, HOLD, braked to a standstill and disarmed."""
+    link = require_link(request.app.state.rover)
+    how = await link.call(link.halt())
+    return {**link.snapshot(), "stopped": how}
 
 
 @router.get(

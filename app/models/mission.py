@@ -22,7 +22,8 @@ class Mission(Base):
     """A plan round uploaded to the rover and verified by read-back, or a transit (no
     plan, round 0): the rover driven to a cell with the pump off.
 
-    ``state``: uploaded, running, complete, stopped or interrupted. ``stops`` are the holds
+    ``state``: uploaded, running, complete, stopped or interrupted; ``phase`` says more
+    (starting, driving, spraying, refilling, ...: `app.rover.machine`). ``stops`` are the holds
     the ground station makes (`app.rover.builder.Stop`); ``forecast`` is what the route
     model says the rover will do (metres, seconds, litres).
     """
@@ -53,6 +54,10 @@ class Mission(Base):
     stops: Mapped[list[dict[str, Any]]] = mapped_column(JSON, default=list)
     forecast: Mapped[dict[str, Any]] = mapped_column(JSON, default=dict)
     reason: Mapped[str | None] = mapped_column(Text, nullable=True)
+    #: the rover state machine's phase (`app.rover.machine.Phase`) and where the mission
+    #: is (`app.rover.pilot.MissionPilot._save`): part, item, a stop's seconds left
+    phase: Mapped[str] = mapped_column(String(20), default="uploaded", server_default="uploaded")
+    progress: Mapped[dict[str, Any] | None] = mapped_column(JSON, nullable=True)
 
     @property
     def part_count(self) -> int:

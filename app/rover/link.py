@@ -1,18 +1,17 @@
-"""The MAVLink link to the rover, in a thread and event loop of its own (MAVSDK asyncio).
+"""The MAVLink link to the rover: I/O only, in a thread and event loop of its own.
 
 Nothing the web server does can delay it: HTTP handlers hand their requests over with
-`RoverLink.call` and await the answer, and the link writes to the database only through
-the hooks it was given, in its own executor. It subscribes to what it uses, by name (a
-PX4 link carries about 380 messages a second), and asks PX4 to slow the streams it does
-not need.
+`RoverLink.call` and await the answer. The link subscribes to what FieldAnt reads, by
+name (a PX4 link carries about 380 messages a second), asks PX4 to slow the streams
+nobody reads, keeps what it learns in one `RoverState`, and tells its observer (the
+mission control, `app.rover.control`) of positions, mission progress, sensor readings
+and a tick every half second. Its commands (arm, HOLD, the pump, transfers read back and
+checked, ...) carry no mission logic: what a mission does with them is the pilot's
+(`app.rover.pilot`).
 
-While a mission runs it records the track (position, pump flow read back from the
-vehicle's servo output, the drought sensor's readings from its own MAVLink component),
-holds the rover at the route's stops (HOLD mode, pump as the stop says, then back to
-MISSION: PX4's rover does not stand still on NAV_DELAY), and decides the end from the
-vehicle: complete (PX4's mission state), stopped (by us) or interrupted (the vehicle gone
-for longer than ``lost_timeout_s``; a vehicle that comes back sooner resumes the same
-recording). After the end it switches the pump off and disarms.
+Every blocking MAVSDK call runs in the loop's own executor, which counts the calls in
+flight: `quiet` waits until none is, so that a Stop's disarm is the last word the vehicle
+hears (a cancelled task's MAVSDK call still runs to its end in its thread).
 """
 
 from __future__ import annotations
@@ -27,26 +26,24 @@ import threading
 import time
 from collections.abc import Callable, Coroutine
 from dataclasses import dataclass, replace
-from typing import Any, TypeVar
+from typing import Any, Protocol, TypeVar
+
+from mavsdk.asyncio import ComponentType, Configuration, Mavsdk
+from mavsdk.asyncio.plugins.action import ActionAsync
+from mavsdk.asyncio.plugins.manual_control import ManualControlAsync
+from mavsdk.asyncio.plugins.mavlink_direct import MavlinkDirectAsync
+from mavsdk.asyncio.plugins.mission_raw import MissionRawAsync
+from mavsdk.asyncio.plugins.param import ParamAsync
+from mavsdk.asyncio.plugins.telemetry import TelemetryAsync
+from mavsdk.plugins.action import ActionError, ActionResult
+from mavsdk.plugins.mavlink_direct import MavlinkDirectError
+from mavsdk.plugins.mission_raw import MissionItem, MissionRawError
+from tenacity import AsyncRetrying, retry_if_exception, stop_after_delay, wait_fixed
 
 from app.errors import Conflict, RoverUnavailable
-from app.rover.pilot import MissionPilot
-from app.rover.protocol import (
-    MISSION_RESULTS,
-    NAV_WAYPOINT,
-    MissionItemSpec,
-    distance_m,
-    first_difference,
-    to_autopilot,
-)
-from app.rover.state import (
-    MISSION_STATES,
-    ActiveMission,
-    Recording,
-    RoverState,
-    Sample,
-    real_position,
-)
+from app.rover.protocol import MISSION_RESULTS, MissionItemSpec, checksum, first_difference
+from app.rover.protocol import to_autopilot as _to_autopilot
+from app.rover.state import MISSION_STATES, RoverState, real_position
 from planner.vehicle import Vehicle
 
 log = logging.getLogger("fieldant.rover")
@@ -64,10 +61,18 @@ VEHICLE_PARAMS = {
     "lookahead_max": "PP_LOOKAHD_MAX",
     "yaw_p": "RO_YAW_P",
 }
-# Metres a rover must move to count as moving (`RoverLink._stalled`): more than a creep.
-MOVED_M = 0.5
 # Streams PX4 sends on its API link that FieldAnt does not read: (message id, Hz).
 SLOWER_STREAMS = ((30, 2), (31, 1), (32, 1), (83, 1), (85, 1), (105, 1), (331, 1), (132, 1))
+MESSAGES = (
+    "MISSION_ACK",
+    "MISSION_REQUEST_INT",
+    "MISSION_CURRENT",
+    "SERVO_OUTPUT_RAW",
+    "NAMED_VALUE_FLOAT",
+    "SYSTEM_TIME",
+)
+# PX4's custom main modes (DO_SET_MODE param2); MANUAL drives backwards on the sticks.
+PX4_MANUAL = 1
 
 
 @dataclass(frozen=True)
@@ -85,85 +90,108 @@ class PumpWiring:
 
 
 @dataclass(frozen=True)
-class LinkHooks:
-    """How the link stores what it records; called in the link's executor threads."""
-
-    save_samples: Callable[[int, list[Sample]], None]
-    finish: Callable[[int, str, str | None], None]
-
-
-@dataclass(frozen=True)
 class UploadReport:
+    """A transfer the vehicle holds: items sent, seconds, and the read-back's checksum."""
+
     count: int
     seconds: float
+    sent_checksum: str
+    read_checksum: str
+
+    @property
+    def verified(self) -> bool:
+        return self.sent_checksum == self.read_checksum
 
 
-class RoverLink(MissionPilot):
-    """The link to one vehicle at ``url``; see the module docstring (and `MissionPilot`
-    for what it does while a part runs)."""
+class LinkObserver(Protocol):
+    """What the link tells as it happens (in the link's loop; must not block)."""
+
+    def on_position(self, lat: float, lon: float) -> None: ...
+    def on_current(self, seq: int, total: int, state: int) -> None: ...
+    def on_reading(self, value: float, lat: float, lon: float) -> None: ...
+    def on_tick(self) -> None: ...
+
+
+class _CountingExecutor(concurrent.futures.ThreadPoolExecutor):
+    """The loop's executor for MAVSDK's blocking calls, counting those in flight."""
+
+    def __init__(self, workers: int) -> None:
+        super().__init__(workers, thread_name_prefix="fieldant-rover-io")
+        self._busy = 0
+        self._guard = threading.Lock()
+
+    @property
+    def busy(self) -> int:
+        with self._guard:
+            return self._busy
+
+    def submit(
+        self, fn: Callable[..., T], /, *args: Any, **kwargs: Any
+    ) -> concurrent.futures.Future[T]:
+        with self._guard:
+            self._busy += 1
+
+        def counted() -> T:
+            try:
+                return fn(*args, **kwargs)
+            finally:
+                with self._guard:
+                    self._busy -= 1
+
+        return super().submit(counted)
+
+
+def _denied(exc: BaseException) -> bool:
+    return isinstance(exc, ActionError) and exc.result == ActionResult.COMMAND_DENIED
+
+
+def _not_yet_int(exc: BaseException) -> bool:
+    # MAVSDK learns that the vehicle speaks MISSION_INT from its AUTOPILOT_VERSION, a
+    # moment after it first appears.
+    return isinstance(exc, MissionRawError) and exc.result.name == "INT_MESSAGES_NOT_SUPPORTED"
+
+
+class RoverLink:
+    """The link to one vehicle at ``url``; see the module docstring."""
 
     def __init__(
         self,
         url: str,
-        hooks: LinkHooks,
         *,
         connect_timeout_s: float = 5.0,
-        lost_timeout_s: float = 30.0,
-        confirm_timeout_s: float = 8.0,
-        off_route_m: float = 3.0,
-        keep_out_m: float = 0.3,
-        rejoin_clearance_m: float = 0.1,
-        edge_m: float = 1.5,
-        stall_timeout_s: float = 60.0,
-        hold_drift_m: float = 1.5,
         arm_wait_s: float = 10.0,
         pump: PumpWiring | None = None,
-        resume: ActiveMission | None = None,
     ) -> None:
         self.url = url
-        self.hooks = hooks
         self.connect_timeout_s = connect_timeout_s
-        self.lost_timeout_s = lost_timeout_s
-        self.confirm_timeout_s = confirm_timeout_s
-        self.off_route_m = off_route_m
-        self.keep_out_m = keep_out_m
-        #: the least clearance PX4's way back onto a leg may have after a waypoint passed
-        #: wide (less, and the link turns the rover onto it itself)
-        self.rejoin_clearance_m = rejoin_clearance_m
-        self.stall_timeout_s = stall_timeout_s
-        #: how far beyond the field's edge the rover may go (`app.rover.guard.KeepOut`)
-        self.edge_m = edge_m
-        #: how far the rover may move during a stop before it is disarmed
-        self.hold_drift_m = hold_drift_m
-        #: how long a start tries again while the vehicle denies arming (`_arm`)
+        #: how long an arming asks again while the vehicle denies it (`arm`)
         self.arm_wait_s = arm_wait_s
         self.pump = pump or PumpWiring()
-        self._resume = resume
+        self.vehicle = Vehicle()
+        self.observer: LinkObserver | None = None
+        self.version = 0
+        #: when the vehicle last stopped answering (monotonic s), None while it answers
+        self.lost_at: float | None = None
         self._state = RoverState(url=url)
         self._state_lock = threading.Lock()
-        self.version = 0
-        self.active: ActiveMission | None = None
-        self.recording: Recording | None = None
-        self.vehicle = Vehicle()
         self._loop = asyncio.new_event_loop()
+        self._executor = _CountingExecutor(8)
         self._thread = threading.Thread(target=self._run, name="fieldant-rover", daemon=True)
         self._ready = threading.Event()
         self._tasks: list[asyncio.Task[None]] = []
+        self._commands: set[asyncio.Task[Any]] = set()  # fire-and-forget commands in flight
         self._mavsdk: Any = None
         self._system: Any = None
         self._found: asyncio.Event | None = None
-        self._lock: asyncio.Lock | None = None
+        self._lock: asyncio.Lock | None = None  # one mission transfer at a time
         self._texts: list[tuple[float, str]] = []
         self._last_requested: int | None = None
         self._last_ack: int | None = None
-        self._current: dict[str, int] = {}
-        self._lost_at: float | None = None
-        self._hold_task: asyncio.Task[None] | None = None
-        self._finishing = False
-        self._on_vehicle: list[MissionItemSpec] = []  # the part the vehicle holds
-        self._uploads = 0  # parts transferred so far: which one the vehicle holds
-        self._altitude = 0.0  # metres above sea level, for commands that need one
-        self._commands: set[asyncio.Task[None]] = set()  # one-off commands in flight
+        self.current: dict[str, int] = {}  # the vehicle's last MISSION_CURRENT
+        self.altitude = 0.0  # metres above sea level, for commands that need one
+        self._clock: tuple[float, float] | None = None  # first (our s, vehicle s)
+        self._clock_last: tuple[float, float] | None = None
+        self._manual: ManualControlAsync | None = None
 
     # -- thread and loop ------------------------------------------------------------
     def start(self) -> None:
@@ -171,7 +199,7 @@ class RoverLink(MissionPilot):
         self._ready.wait(10)
 
     def stop(self) -> None:
-        """Stop the link; a running mission keeps running on the vehicle (see reconcile)."""
+        """Close the link; a mission on the vehicle keeps running (see the control)."""
         if not self._thread.is_alive():
             return
         fut = asyncio.run_coroutine_threadsafe(self._shutdown(), self._loop)
@@ -182,32 +210,39 @@ class RoverLink(MissionPilot):
 
     def _run(self) -> None:
         asyncio.set_event_loop(self._loop)
-        self._loop.set_default_executor(
-            concurrent.futures.ThreadPoolExecutor(8, thread_name_prefix="fieldant-rover-io")
-        )
+        self._loop.set_default_executor(self._executor)
         self._loop.run_until_complete(self._boot())
         self._ready.set()
         self._loop.run_forever()
         self._loop.close()
 
+    @property
+    def loop(self) -> asyncio.AbstractEventLoop:
+        return self._loop
+
     async def call(self, coro: Coroutine[Any, Any, T]) -> T:
         """Run ``coro`` in the link's loop and await its result from any other loop."""
         return await asyncio.wrap_future(asyncio.run_coroutine_threadsafe(coro, self._loop))
+
+    def spawn(self, coro: Coroutine[Any, Any, None]) -> asyncio.Task[None]:
+        """A task in the link's loop that lives as long as the link."""
+        task = self._loop.create_task(coro)
+        self._tasks.append(task)
+        return task
 
     # -- state ----------------------------------------------------------------------
     def snapshot(self) -> dict[str, Any]:
         with self._state_lock:
             return self._state.as_dict()
 
-    def _set(self, **values: Any) -> None:
+    def set(self, **values: Any) -> None:
         with self._state_lock:
-            changed = any(getattr(self._state, k) != v for k, v in values.items())
-            if changed:
+            if any(getattr(self._state, k) != v for k, v in values.items()):
                 for k, v in values.items():
                     setattr(self._state, k, v)
                 self.version += 1
 
-    def _get(self, name: str) -> Any:
+    def get(self, name: str) -> Any:
         with self._state_lock:
             return getattr(self._state, name)
 
@@ -218,10 +253,36 @@ class RoverLink(MissionPilot):
             await asyncio.sleep(0.1)
         return self.version
 
+    @property
+    def position(self) -> tuple[float, float] | None:
+        lat, lon = self.get("lat"), self.get("lon")
+        return None if lat is None or lon is None else (lat, lon)
+
+    @property
+    def lost_for(self) -> float:
+        """Seconds since the vehicle last answered (0 while it answers)."""
+        return 0.0 if self.lost_at is None else time.monotonic() - self.lost_at
+
+    @property
+    def found(self) -> bool:
+        return self._system is not None
+
+    def clock_rate(self) -> float:
+        """Vehicle seconds per second of ours, from its SYSTEM_TIME (1 until known): a
+        simulator on a fast clock runs its stops as fast as its driving."""
+        if self._clock is None or self._clock_last is None:
+            return 1.0
+        ours = self._clock_last[0] - self._clock[0]
+        if ours < 2.0:
+            return 1.0
+        return min(max((self._clock_last[1] - self._clock[1]) / ours, 0.1), 100.0)
+
+    def texts_since(self, began: float) -> str:
+        """What the vehicle said (STATUSTEXT) since ``began`` (monotonic s), once each."""
+        return "; ".join(dict.fromkeys(text for t, text in self._texts if t >= began))
+
     # -- lifecycle (in the link's loop) ---------------------------------------------
     async def _boot(self) -> None:
-        from mavsdk.asyncio import ComponentType, Configuration, Mavsdk
-
         self._found = asyncio.Event()
         self._lock = asyncio.Lock()
         self._mavsdk = Mavsdk(
@@ -230,42 +291,23 @@ class RoverLink(MissionPilot):
         try:
             await self._mavsdk.add_any_connection(self.url)
         except Exception as exc:  # a bad URL or a port in use: report it, keep serving
-            self._set(error=f"cannot open {self.url}: {exc}")
+            self.set(error=f"cannot open {self.url}: {exc}")
             log.error("rover link: cannot open %s: %s", self.url, exc)
             return
-        self._spawn(self._discover())
-        self._spawn(self._watchdog())
+        self.spawn(self._discover())
+        self.spawn(self._ticker())
 
     async def _shutdown(self) -> None:
-        if self._hold_task is not None:
-            self._hold_task.cancel()
-        await self._flush()
         for task in self._tasks:
             task.cancel()
         for task in self._tasks:
             with contextlib.suppress(asyncio.CancelledError, Exception):
                 await task
         self._tasks.clear()
+        await self.quiet(5.0)
         if self._mavsdk is not None:
             self._mavsdk.destroy()
             self._mavsdk = None
-
-    def _spawn(self, coro: Coroutine[Any, Any, None]) -> None:
-        self._tasks.append(self._loop.create_task(coro))
-
-    async def _commands_done(self, timeout: float = 3.0) -> None:
-        """Wait for one-off commands in flight before a mission transfer: MAVSDK's mission
-        protocol takes one exchange at a time (a farm run's recovery hung after a
-        MISSION_SET_CURRENT, the suspected cause)."""
-        if self._commands:
-            await asyncio.wait(set(self._commands), timeout=timeout)
-
-    def _send(self, coro: Coroutine[Any, Any, None]) -> None:
-        """Run a one-off command beside the watchers (the loop keeps only weak references
-        to tasks: the set holds each until it is done)."""
-        task = self._loop.create_task(coro)
-        self._commands.add(task)
-        task.add_done_callback(self._commands.discard)
 
     async def _discover(self) -> None:
         while self._system is None:
@@ -274,12 +316,6 @@ class RoverLink(MissionPilot):
                 self._attach(system)
 
     def _attach(self, system: Any) -> None:
-        from mavsdk.asyncio.plugins.action import ActionAsync
-        from mavsdk.asyncio.plugins.mavlink_direct import MavlinkDirectAsync
-        from mavsdk.asyncio.plugins.mission_raw import MissionRawAsync
-        from mavsdk.asyncio.plugins.param import ParamAsync
-        from mavsdk.asyncio.plugins.telemetry import TelemetryAsync
-
         self._system = system
         self.mission = MissionRawAsync(system)
         self.action = ActionAsync(system)
@@ -288,10 +324,11 @@ class RoverLink(MissionPilot):
         self.params = ParamAsync(system)
         assert self._found is not None
         self._found.set()
-        self._set(connected=True)
+        self.set(connected=True)
         for watcher in (
             self._watch_connection,
             self._watch_position,
+            self._watch_velocity,
             self._watch_heading,
             self._watch_armed,
             self._watch_mode,
@@ -300,77 +337,32 @@ class RoverLink(MissionPilot):
             self._watch_text,
             self._tune_streams,
             self._read_vehicle,
-            self._flusher,
         ):
-            self._spawn(watcher())
-        for name in (
-            "MISSION_ACK",
-            "MISSION_REQUEST_INT",
-            "MISSION_CURRENT",
-            "SERVO_OUTPUT_RAW",
-            "NAMED_VALUE_FLOAT",
-        ):
-            self._spawn(self._watch_message(name))
-        if self._resume is not None:
-            self._spawn(self._reconcile(self._resume))
-            self._resume = None
+            self.spawn(watcher())
+        for name in MESSAGES:
+            self.spawn(self._watch_message(name))
+
+    async def _ticker(self) -> None:
+        while True:
+            await asyncio.sleep(0.5)
+            if self.lost_at is not None:
+                self.set(lost_for_s=round(self.lost_for, 1))
+            if self.observer is not None:
+                self.observer.on_tick()
 
     # -- telemetry ------------------------------------------------------------------
     async def _watch_connection(self) -> None:
         async for connected in self._system.is_connected_state():
             if connected:
-                if self._lost_at is not None:
-                    gone = time.monotonic() - self._lost_at
-                    log.warning("rover link: vehicle found again after %.1f s", gone)
-                self._lost_at = None
-                self._set(connected=True, lost_for_s=None)
+                if self.lost_at is not None:
+                    log.warning("rover link: vehicle found again after %.1f s", self.lost_for)
+                self.lost_at = None
+                self.set(connected=True, lost_for_s=None)
             else:  # what we knew of the vehicle is stale now
-                if self._lost_at is None and self._get("connected"):
+                if self.lost_at is None and self.get("connected"):
                     log.warning("rover link: vehicle lost (no heartbeat)")
-                self._lost_at = self._lost_at or time.monotonic()
-                self._set(connected=False, lat=None, lon=None, home=None, heading=None)
-
-    async def _watchdog(self) -> None:
-        """Close a recording as interrupted once the vehicle has been gone too long, or
-        has stood still too long while it should drive (`_stalled`)."""
-        while True:
-            await asyncio.sleep(0.5)
-            if self._lost_at is None:
-                await self._stalled()
-                continue
-            if self.recording is not None:  # standing still is not known while it is gone
-                self.recording.moved_at = time.monotonic()
-            gone = time.monotonic() - self._lost_at
-            self._set(lost_for_s=round(gone, 1))
-            if gone > self.lost_timeout_s and self.recording is not None:
-                await self._finish("interrupted", f"no message from the rover for {gone:.0f} s")
-
-    async def _stalled(self) -> None:
-        """End a mission whose rover stands still while it should drive. Its mission
-        would wait for ever: a disarmed PX4 rover in MISSION mode said "active" for 240 s
-        (a campaign's second cruise), and a stuck one, or one PX4 put in HOLD itself, would
-        too. Stops and the link's own holds and uploads are not standing still."""
-        rec = self.recording
-        if rec is None or self._finishing:
-            return
-        now = time.monotonic()
-        if rec.advancing or rec.recovering or not rec.started:
-            rec.moved_at = now
-            return
-        still = now - rec.moved_at
-        if still <= self.stall_timeout_s:
-            return
-        mode, armed = self._get("mode"), self._get("armed")
-        log.warning("rover has not moved for %.0f s in part %d: stopping", still, rec.part + 1)
-        with contextlib.suppress(Exception):  # a stuck rover must not flood where it stands
-            await self._hold_vehicle()
-            await self._set_pump(self.pump.off_value)
-            await self.action.disarm()
-        await self._finish(
-            "interrupted",
-            f"the rover has not moved for {still:.0f} s in part {rec.part + 1} "
-            f"({mode or 'no mode'}, {'armed' if armed else 'disarmed'})",
-        )
+                self.lost_at = self.lost_at or time.monotonic()
+                self.set(connected=False, lat=None, lon=None, home=None, heading=None, speed=None)
 
     async def _watch_position(self) -> None:
         with contextlib.suppress(Exception):
@@ -379,45 +371,45 @@ class RoverLink(MissionPilot):
             lat, lon = pos.latitude_deg, pos.longitude_deg
             if not real_position(lat, lon):
                 continue
-            self._set(lat=lat, lon=lon)
+            self.set(lat=lat, lon=lon)
             if math.isfinite(pos.absolute_altitude_m):
-                self._altitude = pos.absolute_altitude_m
-            rec = self.recording
-            if rec is not None:
-                rec.pending.append(Sample(time.time(), lat, lon, self._get("pump") or 0.0))
-                if rec.moved_from is None or distance_m(rec.moved_from, (lat, lon)) > MOVED_M:
-                    rec.moved_from, rec.moved_at = (lat, lon), time.monotonic()
-                self._guard(rec, lat, lon)
-                self._move_on(rec, lat, lon)
+                self.altitude = pos.absolute_altitude_m
+            if self.observer is not None:
+                self.observer.on_position(lat, lon)
+
+    async def _watch_velocity(self) -> None:
+        async for v in self.telemetry.subscribe_velocity_ned():
+            if math.isfinite(v.north_m_s) and math.isfinite(v.east_m_s):
+                self.set(speed=round(math.hypot(v.north_m_s, v.east_m_s), 2))
 
     async def _watch_heading(self) -> None:
         async for heading in self.telemetry.subscribe_heading():
             if math.isfinite(heading.heading_deg):
-                self._set(heading=round(heading.heading_deg, 1))
+                self.set(heading=round(heading.heading_deg, 1))
 
     async def _watch_armed(self) -> None:
         async for armed in self.telemetry.subscribe_armed():
-            self._set(armed=armed)
+            self.set(armed=armed)
 
     async def _watch_mode(self) -> None:
         async for mode in self.telemetry.subscribe_flight_mode():
-            self._set(mode=mode.name)
+            self.set(mode=mode.name)
 
     async def _watch_battery(self) -> None:
         async for battery in self.telemetry.subscribe_battery():
-            pct = battery.remaining_percent
-            self._set(battery=None if math.isnan(pct) else round(pct, 1))
+            pct = battery.remaining_percent  # MAVSDK 4: percent, 0..100
+            self.set(battery=None if math.isnan(pct) else round(min(max(pct, 0.0), 100.0) / 100, 3))
 
     async def _watch_home(self) -> None:
         async for home in self.telemetry.subscribe_home():
             if real_position(home.latitude_deg, home.longitude_deg):
-                self._set(home=[home.latitude_deg, home.longitude_deg])
+                self.set(home=[home.latitude_deg, home.longitude_deg])
 
     async def _watch_text(self) -> None:
         async for text in self.telemetry.subscribe_status_text():
             words = text.text.strip()
             self._texts = [*self._texts[-30:], (time.monotonic(), words)]
-            self._set(status_text=words)
+            self.set(status_text=words)
             log.info("rover says: %s", words)
 
     async def _watch_message(self, name: str) -> None:
@@ -432,45 +424,42 @@ class RoverLink(MissionPilot):
             elif name == "SERVO_OUTPUT_RAW":
                 pwm = f.get(f"servo{self.pump.servo}_raw")
                 if pwm is not None:
-                    self._set(pump=round(self.pump.flow(int(pwm)), 3))
+                    self.set(pump=round(self.pump.flow(int(pwm)), 3))
+            elif name == "SYSTEM_TIME":
+                stamp = (time.monotonic(), float(f.get("time_boot_ms", 0)) / 1000)
+                restarted = self._clock_last is not None and stamp[1] < self._clock_last[1]
+                self._clock = stamp if self._clock is None or restarted else self._clock
+                self._clock_last = stamp
             elif name == "NAMED_VALUE_FLOAT" and msg.component_id != 1:
                 # The sensor is its own component; PX4 echoes what it forwards as itself.
                 if str(f.get("name", "")).strip("\x00") == "drought":
                     self._on_reading(float(f["value"]))
 
     def _on_current(self, f: dict[str, Any]) -> None:
-        state = MISSION_STATES.get(int(f.get("mission_state", 0)), "unknown")
-        self._current = {
-            "seq": int(f["seq"]),
-            "total": int(f.get("total", 0)),
-            "state": int(f.get("mission_state", 0)),
-        }
-        self._set(
-            mission_current=int(f["seq"]), mission_total=int(f.get("total", 0)), mission_state=state
+        seq, total, state = int(f["seq"]), int(f.get("total", 0)), int(f.get("mission_state", 0))
+        self.current = {"seq": seq, "total": total, "state": state}
+        self.set(
+            mission_current=seq,
+            mission_total=total,
+            mission_state=MISSION_STATES.get(state, "unknown"),
+            vehicle_mission=int(f.get("mission_id", 0)) or None,
         )
-        rec, active = self.recording, self.active
-        if rec is not None and not rec.started:
-            now = self._current["state"]
-            rec.started = now in (3, 4) or (now == 5 and rec.last_state in (2, 3, 4))
-            rec.last_state = now
-        if state == "complete" and rec is not None and active is not None and not rec.advancing:
-            if self._current["total"] == rec.total and not self._finishing:
-                rec.advancing = True
-                self._hold_task = self._loop.create_task(self._advance(rec, active))
+        if self.observer is not None:
+            self.observer.on_current(seq, total, state)
 
     def _on_reading(self, value: float) -> None:
         if not math.isfinite(value):
             return
-        self._set(drought=round(value, 4))
-        rec, lat, lon = self.recording, self._get("lat"), self._get("lon")
-        if rec is not None and lat is not None:
-            rec.pending.append(Sample(time.time(), lat, lon, self._get("pump") or 0.0, value))
+        self.set(drought=round(value, 4))
+        where = self.position
+        if self.observer is not None and where is not None:
+            self.observer.on_reading(value, *where)
 
     async def _tune_streams(self) -> None:
         """Ask the autopilot to slow streams nobody here reads (best effort)."""
         for message_id, hz in SLOWER_STREAMS:
             with contextlib.suppress(Exception):
-                await self._command(511, float(message_id), 1e6 / hz)
+                await self.command(511, float(message_id), 1e6 / hz)
 
     async def _read_vehicle(self) -> None:
         """The route model's parameters from the vehicle (PX4 names); defaults otherwise."""
@@ -486,147 +475,231 @@ class RoverLink(MissionPilot):
             log.warning("vehicle parameters %s not usable (%s): using defaults", values, exc)
         log.info("vehicle parameters read: %s", values or "none (defaults)")
 
-    async def _flusher(self) -> None:
-        while True:
-            await asyncio.sleep(1.0)
-            await self._flush()
-
-    async def _flush(self) -> None:
-        rec = self.recording
-        if rec is None or not rec.pending:
-            return
-        rows, rec.pending = rec.pending, []
-        try:
-            await self._loop.run_in_executor(None, self.hooks.save_samples, rec.mission_id, rows)
-        except Exception:
-            log.exception(
-                "could not store %d track samples of mission %s", len(rows), rec.mission_id
-            )
-            rec.pending = rows + rec.pending
-
-    # -- commands -------------------------------------------------------------------
-    async def _command(self, command: int, *params: float) -> int:
-        """COMMAND_LONG to the autopilot; returns its MAV_RESULT (NaN params as null)."""
-
-        sysid = await self._system.get_system_id()
-        values = list(params) + [0.0] * (7 - len(params))
-        params_json = {f"param{k + 1}": None if math.isnan(v) else v for k, v in enumerate(values)}
-        ack = await self.direct.send_command(
-            to_autopilot("COMMAND_LONG", sysid, command=command, confirmation=0, **params_json)
-        )
-        return int(json.loads(ack.fields_json or "{}").get("result", -1))
-
-    async def _set_pump(self, value: float) -> None:
-        nan = math.nan
-        result = await self._command(
-            187, value, nan, nan, nan, nan, nan, float(self.pump.actuator_index)
-        )
-        if result != 0:
-            log.warning("pump command %.2f answered %s", value, result)
-
-    async def _vehicle(self) -> None:
+    # -- the vehicle ----------------------------------------------------------------
+    async def require_vehicle(self) -> None:
+        """Return once the vehicle is there; RoverUnavailable if it is not."""
         assert self._found is not None
         try:
             await asyncio.wait_for(self._found.wait(), self.connect_timeout_s)
         except TimeoutError:
-            error = self._get("error")
+            error = self.get("error")
             raise RoverUnavailable(
                 error or f"no rover answered on {self.url} within {self.connect_timeout_s:g} s"
             ) from None
-        if not self._get("connected"):
+        if not self.get("connected"):
             raise RoverUnavailable(f"the rover on {self.url} stopped answering (link lost)")
 
-    async def _home(self) -> tuple[float, float]:
+    async def require_home(self) -> tuple[float, float]:
         deadline = time.monotonic() + self.connect_timeout_s
-        while self._get("home") is None or self._get("lat") is None:
+        while self.get("home") is None or self.get("lat") is None:
             if time.monotonic() > deadline:
                 raise RoverUnavailable(
                     f"the rover on {self.url} reports no home position (no GPS fix yet)"
                 )
             await asyncio.sleep(0.05)
-        home = self._get("home")
+        home = self.get("home")
         return float(home[0]), float(home[1])
 
-    def _texts_since(self, began: float) -> str:
-        return "; ".join(dict.fromkeys(text for t, text in self._texts if t >= began))
+    async def quiet(self, timeout: float) -> bool:
+        """Wait until no MAVSDK call is in flight (True), or ``timeout`` s (False)."""
+        deadline = time.monotonic() + timeout
+        while self._executor.busy or self._commands:
+            if time.monotonic() > deadline:
+                return False
+            await asyncio.sleep(0.02)
+        return True
 
-    async def upload(self, items: list[MissionItemSpec]) -> UploadReport:
-        """Upload, read back and compare item by item, and wait for the vehicle to accept it.
+    # -- commands -------------------------------------------------------------------
+    async def command(self, command: int, *params: float) -> int:
+        """COMMAND_LONG to the autopilot; returns its MAV_RESULT (NaN params as null)."""
+        sysid = await self._system.get_system_id()
+        values = list(params) + [0.0] * (7 - len(params))
+        params_json = {f"param{k + 1}": None if math.isnan(v) else v for k, v in enumerate(values)}
+        ack = await self.direct.send_command(
+            _to_autopilot("COMMAND_LONG", sysid, command=command, confirmation=0, **params_json)
+        )
+        return int(json.loads(ack.fields_json or "{}").get("result", -1))
 
-        PX4 acknowledges some missions that its feasibility check then rejects: that shows
-        only in MISSION_CURRENT (no mission) and STATUSTEXT, so both are awaited.
+    def send(self, coro: Coroutine[Any, Any, None]) -> asyncio.Task[None]:
+        """Run a one-off command beside the watchers; transfers wait for it (MAVSDK's
+        mission protocol takes one exchange at a time: a farm run's recovery hung after
+        a MISSION_SET_CURRENT). The loop keeps only weak references to tasks: the set
+        holds each until it is done."""
+        task = self._loop.create_task(coro)
+        self._commands.add(task)
+        task.add_done_callback(self._commands.discard)
+        return task
+
+    async def set_pump(self, value: float) -> None:
+        nan = math.nan
+        result = await self.command(
+            187, value, nan, nan, nan, nan, nan, float(self.pump.actuator_index)
+        )
+        if result != 0:
+            log.warning("pump command %.2f answered %s", value, result)
+
+    async def pump_off(self) -> None:
+        """The pump off, whatever else fails (a stuck rover must not flood where it stands)."""
+        try:
+            await self.set_pump(self.pump.off_value)
+        except Exception as exc:
+            log.warning("could not switch the pump off: %s", exc)
+
+    async def arm(self) -> None:
+        """Arm, asking again every second for ``arm_wait_s`` while the vehicle denies it.
+
+        PX4 denies arming while one of its health checks fails, and on a busy machine a
+        check can fail for a moment: a full test run's PX4 campaign ended "the rover
+        refused to start: COMMAND_DENIED (Arming denied: Resolve system health failures
+        first)" while the other test worker kept both cores busy (1 run in 8). A lasting
+        denial (a safety switch, a kill switch) still ends the arming, in the vehicle's
+        own words; any other refusal ends it at once.
         """
-        assert self._lock is not None
-        async with self._lock:
-            await self._vehicle()
-            await self._home()
-            # Just after a mission's end (the link disarmed it) telemetry may still say
-            # armed in MISSION mode for a moment: an upload right then was refused.
-            deadline = time.monotonic() + 3.0
-            while (
-                self.recording is None
-                and self._get("armed")
-                and self._get("mode") == "MISSION"
-                and time.monotonic() < deadline
-            ):
-                await asyncio.sleep(0.1)
-            if self.recording is not None or (
-                self._get("armed") and self._get("mode") == "MISSION"
-            ):
-                running = self.active.id if self.active else "a mission"
-                raise Conflict(f"the rover is driving mission {running}: stop it first")
-            self.active = None  # whatever the vehicle held is being replaced
-            self._set(mission_id=None)
-            return await self._transfer(items)
+        async for attempt in AsyncRetrying(
+            retry=retry_if_exception(_denied),
+            wait=wait_fixed(1.0),
+            stop=stop_after_delay(self.arm_wait_s),
+            reraise=True,
+            before_sleep=lambda s: log.info(
+                "arming denied (%s): asking again",
+                self.texts_since(time.monotonic() - 1.5) or "no words",
+            ),
+        ):
+            with attempt:
+                await self.action.arm()
 
-    async def _transfer(self, items: list[MissionItemSpec]) -> UploadReport:
-        """Upload ``items``, read them back and check the vehicle will run them."""
-        from mavsdk.plugins.mission_raw import MissionItem, MissionRawError
+    async def disarm(self) -> bool:
+        """Disarm; True once telemetry says disarmed (asked again up to three times)."""
+        for _ in range(3):
+            with contextlib.suppress(ActionError):
+                await self.action.disarm()
+            deadline = time.monotonic() + 1.0
+            while time.monotonic() < deadline:
+                if self.get("armed") is False:
+                    return True
+                await asyncio.sleep(0.05)
+        log.warning("the rover still reports armed after three disarms")
+        return False
 
-        raw = [MissionItem(**it.as_dict()) for it in items]
-        self._last_requested = self._last_ack = None
-        began = time.monotonic()
+    async def hold(self) -> bool:
+        """HOLD mode; True once the vehicle reports it (an answer can be lost or denied
+        while the vehicle holds anyway)."""
+        with contextlib.suppress(MissionRawError):
+            await self.mission.pause_mission()
+        deadline = time.monotonic() + 1.5
+        while self.get("mode") != "HOLD":
+            if time.monotonic() > deadline:
+                return False
+            await asyncio.sleep(0.05)
+        return True
+
+    async def start_mission(self) -> None:
+        await self.mission.start_mission()
+
+    async def clear_mission(self) -> None:
+        await self.mission.clear_mission()
+
+    async def hold_at(self, lat: float, lon: float) -> None:
+        """Move PX4's hold point to ``lat, lon`` (DO_REPOSITION)."""
         try:
-            for attempt in range(50):
-                try:
-                    await self.mission.upload_mission(raw)
-                    break
-                except MissionRawError as exc:
-                    # MAVSDK learns that the vehicle speaks MISSION_INT from its
-                    # AUTOPILOT_VERSION, a moment after it first appears.
-                    if exc.result.name != "INT_MESSAGES_NOT_SUPPORTED" or attempt == 49:
-                        raise
-                    await asyncio.sleep(0.1)
-        except MissionRawError as exc:
-            if exc.result.name == "TIMEOUT":
-                raise RoverUnavailable(
-                    f"the upload to {self.url} timed out: the rover did not answer in time"
-                ) from None
-            for _ in range(20):  # the ACK reaches our subscription on its own path
-                if self._last_ack is not None:
-                    break
-                await asyncio.sleep(0.01)
-            seq = self._last_requested
-            item = items[seq] if seq is not None and seq < len(items) else None
-            where = f" at item {seq} ({item.name})" if item is not None else ""
-            why = MISSION_RESULTS.get(self._last_ack or -1, exc.result.name)
-            raise Conflict(f"the vehicle refused the mission{where}: {why}") from None
-        seconds = time.monotonic() - began
+            await self.action.goto_location(lat, lon, self.altitude, math.nan)
+        except ActionError as exc:
+            log.warning("could not move the hold point: %s", exc)
+
+    async def set_current(self, seq: int) -> None:
+        """Send one MISSION_SET_CURRENT for ``seq``, and nothing after it.
+
+        Not MAVSDK's ``set_current_mission_item``: it sends MISSION_SET_CURRENT again for
+        every MISSION_CURRENT that names another item, and PX4 answers only in its 1 Hz
+        MISSION_CURRENT stream (0.5 s in SITL), so a rover that reached ``seq`` meanwhile
+        was sent back to it, and then through the rest of its part inside a 3 m
+        acceptance radius. DO_SET_MISSION_CURRENT, which has an ACK, is UNSUPPORTED on
+        this PX4 (docs/rover.md)."""
+        sysid = await self._system.get_system_id()
         try:
-            back = await self.mission.download_mission()
-        except MissionRawError as exc:
-            raise Conflict(f"read-back failed: {exc.result.name}") from None
-        got = [
+            await self.direct.send_message(_to_autopilot("MISSION_SET_CURRENT", sysid, seq=seq))
+        except MavlinkDirectError as exc:
+            log.warning("could not move the rover on to item %d: %s", seq, exc)
+
+    async def manual_mode(self) -> bool:
+        """PX4's MANUAL mode (the sticks drive it, backwards too); True once reported."""
+        if self._manual is None:
+            self._manual = ManualControlAsync(self._system)
+        await self.sticks(0.0, 0.0)  # PX4 takes MANUAL only with a stick signal
+        await self.command(176, 1.0, float(PX4_MANUAL))
+        deadline = time.monotonic() + 1.5
+        while self.get("mode") != "MANUAL":
+            if time.monotonic() > deadline:
+                return False
+            await self.sticks(0.0, 0.0)
+            await asyncio.sleep(0.05)
+        return True
+
+    async def sticks(self, throttle: float, steering: float) -> None:
+        """One MANUAL_CONTROL: ``throttle`` -1 (full backwards) .. 1, ``steering`` -1 .. 1
+        (PX4 reads z 0..1000 as throttle -1..1, y as steering)."""
+        if self._manual is None:
+            self._manual = ManualControlAsync(self._system)
+        await self._manual.set_manual_control_input(0.0, steering, (throttle + 1) / 2, 0.0)
+
+    # -- transfers ------------------------------------------------------------------
+    async def download(self) -> list[MissionItemSpec]:
+        back = await self.mission.download_mission()
+        return [
             MissionItemSpec(**{k: getattr(b, k) for k in MissionItemSpec.__dataclass_fields__})
             for b in back
         ]
-        difference = first_difference(items, got)
-        if difference is not None:
-            raise Conflict(f"read-back mismatch: {difference}")
-        await self._await_accepted(len(items), began)
-        self._on_vehicle = items
-        self._uploads += 1
-        return UploadReport(len(items), seconds)
+
+    async def transfer(self, items: list[MissionItemSpec]) -> UploadReport:
+        """Upload ``items``, read them back, compare item by item and wait for the vehicle
+        to accept them (one transfer at a time).
+
+        PX4 acknowledges some missions that its feasibility check then rejects: that
+        shows only in MISSION_CURRENT (no mission) and STATUSTEXT, so both are awaited.
+        """
+        assert self._lock is not None
+        async with self._lock:
+            if self._commands:  # one mission exchange at a time (see `send`)
+                await asyncio.wait(set(self._commands), timeout=3.0)
+            raw = [MissionItem(**it.as_dict()) for it in items]
+            self._last_requested = self._last_ack = None
+            began = time.monotonic()
+            try:
+                async for attempt in AsyncRetrying(
+                    retry=retry_if_exception(_not_yet_int),
+                    wait=wait_fixed(0.1),
+                    stop=stop_after_delay(5.0),
+                    reraise=True,
+                ):
+                    with attempt:
+                        await self.mission.upload_mission(raw)
+            except MissionRawError as exc:
+                raise await self._refusal(exc, items) from None
+            seconds = time.monotonic() - began
+            try:
+                got = await self.download()
+            except MissionRawError as exc:
+                raise Conflict(f"read-back failed: {exc.result.name}") from None
+            difference = first_difference(items, got)
+            if difference is not None:
+                raise Conflict(f"read-back mismatch: {difference}")
+            await self._await_accepted(len(items), began)
+            return UploadReport(len(items), seconds, checksum(items), checksum(got))
+
+    async def _refusal(self, exc: MissionRawError, items: list[MissionItemSpec]) -> Exception:
+        if exc.result.name == "TIMEOUT":
+            return RoverUnavailable(
+                f"the upload to {self.url} timed out: the rover did not answer in time"
+            )
+        for _ in range(20):  # the ACK reaches our subscription on its own path
+            if self._last_ack is not None:
+                break
+            await asyncio.sleep(0.01)
+        seq = self._last_requested
+        item = items[seq] if seq is not None and seq < len(items) else None
+        where = f" at item {seq} ({item.name})" if item is not None else ""
+        why = MISSION_RESULTS.get(self._last_ack or -1, exc.result.name)
+        return Conflict(f"the vehicle refused the mission{where}: {why}")
 
     async def _await_accepted(self, count: int, began: float) -> None:
         """Wait for PX4 to report the mission it checked: NO_MISSION with a reason (its
@@ -636,237 +709,14 @@ class RoverLink(MissionPilot):
         deadline = time.monotonic() + 3.0
         refused = False
         while time.monotonic() < deadline:
-            cur = self._current
+            cur = self.current
             if cur.get("total") == count and cur.get("state", 0) != 0:
                 refused = cur["state"] == 1
                 if not refused:
                     return
-                words = self._texts_since(began)
+                words = self.texts_since(began)
                 if words:
                     raise Conflict(f"the vehicle stored the mission but will not run it: {words}")
             await asyncio.sleep(0.05)
         if refused:
             raise Conflict("the vehicle stored the mission but will not run it: no reason given")
-
-    def load(self, mission: ActiveMission) -> None:
-        """The uploaded mission FieldAnt recorded; from the app, after `upload`. The state
-        names it at once (the upload's answer must not race the rover's state), the
-        loop takes it up in turn."""
-        self._set(mission_id=mission.id)
-        self._loop.call_soon_threadsafe(self._load, mission)
-
-    def _load(self, mission: ActiveMission) -> None:
-        if mission.keep_out is not None:
-            mission = replace(mission, keep_out=replace(mission.keep_out, edge_m=self.edge_m))
-        self.active = mission
-
-    async def start_mission(self, mission_id: int) -> None:
-        """Arm, switch to mission mode and confirm the vehicle is really driving it."""
-        from mavsdk.plugins.action import ActionError
-        from mavsdk.plugins.mission_raw import MissionRawError
-
-        assert self._lock is not None
-        async with self._lock:
-            await self._vehicle()
-            if self.active is None or self.active.id != mission_id:
-                held = self.active.id if self.active else "none"
-                raise Conflict(
-                    f"mission {mission_id} is not the one on the rover ({held}): upload it again"
-                )
-            began = time.monotonic()
-            # Record from the first moment: the start waypoint is reached at once.
-            self.recording = Recording(
-                mission_id,
-                last_state=self._current.get("state", 0),
-                total=len(self.active.parts[0]),
-            )
-            self._escape_from_here(self.recording)
-            self._finishing = False
-            self._set(part=1, parts=len(self.active.parts))
-            try:
-                # The pump off before the motors arm: an output never set reads mid-scale
-                # once armed (the simulator's 1500 us: half flow) until the mission's first
-                # item sets it, and a transit was recorded with 0.04 L.
-                with contextlib.suppress(Exception):
-                    await self._set_pump(self.pump.off_value)
-                # Always: the armed flag may still say armed just after a disarm (a
-                # campaign's next cruise started within a second of the last one's end,
-                # and the rover sat disarmed in MISSION mode for good).
-                await self._arm()
-                await self.mission.start_mission()
-                deadline = time.monotonic() + self.confirm_timeout_s
-                while time.monotonic() < deadline:
-                    if self.recording is not None and self.recording.started:
-                        break
-                    await asyncio.sleep(0.05)
-                else:
-                    words = self._texts_since(began) or f"it stayed in {self._get('mode')}"
-                    raise Conflict(f"the rover did not start the mission: {words}")
-            except (ActionError, MissionRawError) as exc:
-                self.recording = None
-                words = self._texts_since(began)
-                raise Conflict(
-                    f"the rover refused to start: {exc.result.name}"
-                    + (f" ({words})" if words else "")
-                ) from None
-            except Conflict:
-                self.recording = None
-                raise
-            self._set(recording=True)
-
-    async def _arm(self) -> None:
-        """Arm, asking again every second for ``arm_wait_s`` while the vehicle denies it
-        (a start, and the next part after a rover was disarmed in a stop).
-
-        PX4 denies arming while one of its health checks fails, and on a busy machine a
-        check can fail for a moment: a full test run's PX4 campaign ended "the rover
-        refused to start: COMMAND_DENIED (Arming denied: Resolve system health failures
-        first)" while the other test worker kept both cores busy (1 run in 8). A lasting
-        denial (a safety switch, a kill switch) still ends the start, in the vehicle's
-        own words.
-        """
-        from mavsdk.plugins.action import ActionError, ActionResult
-
-        deadline = time.monotonic() + self.arm_wait_s
-        while True:
-            asked = time.monotonic()
-            try:
-                await self.action.arm()
-                return
-            except ActionError as exc:
-                if exc.result != ActionResult.COMMAND_DENIED or time.monotonic() >= deadline:
-                    raise
-            await asyncio.sleep(1.0)
-            log.info("arming denied (%s): asking again", self._texts_since(asked) or "no words")
-
-    async def stop_mission(self, mission_id: int) -> str:
-        """Hold the rover, switch the pump off, close the recording as stopped, disarm."""
-        from mavsdk.plugins.mission_raw import MissionRawError
-
-        assert self._lock is not None
-        async with self._lock:
-            await self._vehicle()
-            if self._hold_task is not None:
-                self._hold_task.cancel()
-            how = "hold"
-            if not await self._hold_vehicle():
-                try:
-                    await self.mission.clear_mission()
-                except MissionRawError as exc:
-                    raise Conflict(f"the rover refused to stop: {exc.result.name}") from None
-                how = "clear"
-            with contextlib.suppress(Exception):
-                await self._set_pump(self.pump.off_value)
-            if self.recording is not None and self.recording.mission_id == mission_id:
-                await self._finish("stopped", None, disarm=False)
-            with contextlib.suppress(Exception):
-                await self.action.disarm()
-            return how
-
-    # -- stops and the end ----------------------------------------------------------
-    async def _hold_vehicle(self) -> bool:
-        """HOLD mode; True once the vehicle reports it (an answer can be lost or denied
-        while the vehicle holds anyway)."""
-        from mavsdk.plugins.mission_raw import MissionRawError
-
-        with contextlib.suppress(MissionRawError):
-            await self.mission.pause_mission()
-        deadline = time.monotonic() + 1.5
-        while self._get("mode") != "HOLD":
-            if time.monotonic() > deadline:
-                return False
-            await asyncio.sleep(0.05)
-        return True
-
-    async def _finish(self, status: str, reason: str | None, *, disarm: bool = True) -> None:
-        """Close the recording: pump off and disarm, store the cruise, then say so.
-
-        The state shows the mission ended only once its cruise is stored, so a page that
-        sees it can load the cruise at once."""
-        rec = self.recording
-        if rec is None or self._finishing:
-            return
-        self._finishing = True
-        try:
-            if status != "interrupted":
-                with contextlib.suppress(Exception):
-                    await self._set_pump(self.pump.off_value)
-                if disarm:
-                    with contextlib.suppress(Exception):
-                        await self.action.disarm()
-            await self._flush()
-            self.recording = None
-            try:
-                await self._loop.run_in_executor(
-                    None, self.hooks.finish, rec.mission_id, status, reason
-                )
-            except Exception:
-                log.exception("could not store the cruise of mission %s", rec.mission_id)
-            self.active = None
-            self._set(
-                recording=False,
-                holding=None,
-                hold_left_s=None,
-                part=None,
-                parts=None,
-                mission_id=None,
-            )
-        finally:
-            self._finishing = False
-
-    async def _reconcile(self, mission: ActiveMission) -> None:
-        """After a restart: take up the mission the database says is on the vehicle."""
-        from mavsdk.plugins.mission_raw import MissionRawError
-
-        deadline = time.monotonic() + self.lost_timeout_s
-        # Both the mission state and whether the vehicle is armed must be known: the
-        # first telemetry after a restart arrives in any order.
-        while (not self._current or self._get("armed") is None) and time.monotonic() < deadline:
-            await asyncio.sleep(0.2)
-        part = None
-        try:
-            back = await self.mission.download_mission()
-            got = [
-                MissionItemSpec(**{k: getattr(b, k) for k in MissionItemSpec.__dataclass_fields__})
-                for b in back
-            ]
-            part = next(
-                (k for k, items in enumerate(mission.parts) if _same_part(items, got)), None
-            )
-        except MissionRawError:
-            pass
-        state = self._current.get("state", 0)
-        if part is None:
-            log.warning("mission %s is no longer on the rover", mission.id)
-            if mission.running:
-                self.recording = Recording(mission.id)
-                await self._finish("interrupted", "the rover holds another mission after a restart")
-            return
-        self.active = mission
-        self._set(mission_id=mission.id)
-        if not mission.running:
-            return
-        rec = self.recording = Recording(
-            mission.id, part=part, started=True, total=len(mission.parts[part])
-        )
-        self._escape_from_here(rec)
-        self._on_vehicle = mission.parts[part]
-        self._set(recording=True, part=part + 1, parts=len(mission.parts))
-        if state == 5:  # the part ended while no one was watching: carry on from its stop
-            rec.advancing = True
-            self._hold_task = self._loop.create_task(self._advance(rec, mission))
-        elif state in (3, 4) and self._get("armed"):
-            log.info("resumed recording mission %s (part %d) after a restart", mission.id, part + 1)
-        else:
-            await self._finish("interrupted", "the rover was not driving it after a restart")
-
-
-def _same_part(planned: list[MissionItemSpec], got: list[MissionItemSpec]) -> bool:
-    """Whether the vehicle holds this part (its first waypoint may have been moved to
-    set off from where the rover stood, see `MissionPilot._from_here`)."""
-    if len(planned) != len(got):
-        return False
-    k = next((i for i, it in enumerate(planned) if it.command == NAV_WAYPOINT), None)
-    if k is not None:
-        got = [*got[:k], replace(got[k], x=planned[k].x, y=planned[k].y), *got[k + 1 :]]
-    return first_difference(planned, got) is None

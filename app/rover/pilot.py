@@ -1,16 +1,22 @@
-"""The route guard's side of a running mission: keeping the rover on the part it drives.
+"""One mission on the vehicle, from its upload to its end: what each phase does.
 
-`RoverLink` watches the vehicle; this mixin decides from each position what to do while a
-part runs, and does it through the link's commands:
+A `MissionPilot` drives one mission through the phases of `app.rover.machine` (the
+table there says which event moves it where). It owns every task its mission starts
+(the start, a stop's countdown, the next part's upload, a recovery, a one-off command),
+and `stop` cancels them all, waits until no call to the vehicle is in flight, and only
+then brakes the rover to a standstill in HOLD, pump off, and disarms it: nothing of a
+stopped mission reaches the vehicle afterwards.
 
-* off the route, into water or obstacles, or past the field's edge: hold, and send the
-  rest of the part from where the rover stands (`_guard`, `_recover`);
-* a waypoint passed wide of PX4's acceptance radius: move PX4 on, or turn the rover onto
-  the next leg itself when PX4's own way back would touch keep-out ground (`_move_on`);
-* the end of a part: wait out its stop (refill or spray) with the rover held still, then
-  upload and start the next part, or finish (`_advance`).
+* driving: every position is checked by the guard (`app.rover.guard`): off the part,
+  into water or obstacles, or past the field's edge, the rover is held and sent the rest
+  of the part from where it stands; a waypoint passed wide is taken as passed;
+* a part's end: a stop (spray or refill) counted down on the vehicle's clock with the
+  rover held still, then the next part uploaded from where the rover stands;
+* the end: braked to a standstill in HOLD, pump off, disarmed, the cruise stored.
 
-The geometry lives in `app.rover.guard`; docs/rover.md has what was measured on PX4.
+Progress (phase, part, item, a stop's seconds left) is stored as it changes, so a
+restarted server takes the mission up where it was (`take_up`): a stop resumes with the
+seconds it had left, a Stop that was under way is finished.
 """
 
 from __future__ import annotations
@@ -20,35 +26,35 @@ import contextlib
 import logging
 import math
 import time
-from collections.abc import Coroutine
+from collections.abc import Callable, Coroutine
+from concurrent.futures import Executor
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import Any
+
+from mavsdk.plugins.action import ActionError
+from mavsdk.plugins.mission_raw import MissionRawError
+from tenacity import AsyncRetrying, RetryCallState, retry_if_exception_type, wait_fixed
 
 from app.errors import Conflict, RoverUnavailable
-from app.rover.builder import set_off_from
+from app.rover.builder import Stop, set_off_from
+from app.rover.geo import distance_m
 from app.rover.guard import (
-    KeepOut,
     clearance_onto_next_leg,
     distance_to_route,
     past_waypoint,
     rest_of_part,
 )
-from app.rover.protocol import (
-    DO_SET_ACTUATOR,
-    NAV_WAYPOINT,
-    MissionItemSpec,
-    distance_m,
-    to_autopilot,
-)
-from app.rover.state import ActiveMission, Recording
-from planner.vehicle import Vehicle
-
-if TYPE_CHECKING:
-    from app.rover.link import UploadReport
+from app.rover.link import RoverLink
+from app.rover.machine import ACTIVE, ENDED, STOPS, Event, MissionMachine, Phase
+from app.rover.protocol import DO_SET_ACTUATOR, NAV_WAYPOINT, MissionItemSpec
+from app.rover.state import ActiveMission, Sample
 
 log = logging.getLogger("fieldant.rover")
+E, P = Event, Phase
 
-# Metres beyond a waypoint, along the leg into it, at which the link takes it as passed.
+# Metres a rover must move to count as moving (the stall check): more than a creep.
+MOVED_M = 0.5
+# Metres beyond a waypoint, along the leg into it, at which the pilot takes it as passed.
 PASSED_M = 0.3
 # Metres from a stop within which a rover beyond it is taken to have reached it.
 STOP_PASSED_M = 1.5
@@ -61,286 +67,515 @@ EDGE_ESCAPE_M = 1.5
 # strays up to 0.9 m from the curves routes keep 0.75 m inside that line (a SITL campaign
 # turning out of a corner was held at 1.5 m four times).
 EDGE_SLACK_M = 1.0
-# Turns back onto a leg after a waypoint passed wide, per part (`MissionPilot._move_on`);
-# each moves the rover on by at least one waypoint, and a turn's own corners can be missed.
+# Turns back onto a leg after a waypoint passed wide, per part (`_move_on`); each moves
+# the rover on by at least one waypoint, and a turn's own corners can be missed.
 MAX_REJOINS = 3
-# Metres a rover in a stop may coast from PX4's hold point before the point is moved to it.
+# Recoveries a part may have; the next one ends the mission.
+MAX_RECOVERIES = 3
+# Metres a held rover may coast from PX4's hold point before the point is moved to it.
 RECENTRE_M = 0.25
+# Tries of a next part's upload and start (upload failures, a refusal) while the vehicle
+# answers; while it is lost the pilot waits for it, up to the lost timeout.
+PART_TRIES = 4
+PART_ERRORS = (Conflict, RoverUnavailable, MissionRawError, ActionError)
+
+
+@dataclass(frozen=True)
+class PilotLimits:
+    """How far the rover may stray, and how long things may take (settings)."""
+
+    lost_timeout_s: float = 30.0
+    confirm_timeout_s: float = 8.0
+    off_route_m: float = 3.0
+    keep_out_m: float = 0.3
+    rejoin_clearance_m: float = 0.1
+    stall_timeout_s: float = 60.0
+    #: how far the rover may move during a stop before it is disarmed
+    hold_drift_m: float = 1.5
+    #: how long braking waits for a standstill before it disarms anyway
+    brake_timeout_s: float = 10.0
+    #: ground speed (m/s) under which the rover counts as standing still
+    still_m_s: float = 0.05
+
+
+@dataclass(frozen=True)
+class PilotHooks:
+    """How the pilot stores what it records; run in one thread, in order."""
+
+    save_samples: Callable[[int, list[Sample]], None]
+    save_progress: Callable[[int, dict[str, Any]], None]
+    #: (mission id, outcome, reason, whether it was driven at all)
+    finish: Callable[[int, str, str | None, bool], None]
+
+
+class _Closed(Exception):
+    """The mission has ended or is being stopped: its tasks no longer act."""
+
+
+class _WhileThere:
+    """tenacity's stop: ``tries`` failures while the vehicle answers (a failure while it
+    is lost does not count: the lost timeout ends the mission instead)."""
+
+    def __init__(self, link: RoverLink, tries: int) -> None:
+        self.link, self.tries, self.failed = link, tries, 0
+
+    def __call__(self, state: RetryCallState) -> bool:
+        if self.link.lost_at is None:
+            self.failed += 1
+        return self.failed >= self.tries
 
 
 class MissionPilot:
-    """The guard and the stops of a running mission; mixed into `RoverLink`, whose
-    settings, state and commands it uses (declared here for the type checker)."""
+    """One mission on the vehicle; see the module docstring."""
 
-    active: ActiveMission | None
-    vehicle: Vehicle
-    off_route_m: float
-    keep_out_m: float
-    rejoin_clearance_m: float
-    edge_m: float
-    hold_drift_m: float
-    mission: Any
-    action: Any
-    direct: Any
-    _system: Any
-    _loop: asyncio.AbstractEventLoop
-    _current: dict[str, int]
-    _finishing: bool
-    _on_vehicle: list[MissionItemSpec]
-    _uploads: int
-    _altitude: float
-    _hold_task: asyncio.Task[None] | None
+    def __init__(
+        self,
+        link: RoverLink,
+        mission: ActiveMission,
+        hooks: PilotHooks,
+        limits: PilotLimits,
+        executor: Executor,
+        on_end: Callable[[MissionPilot], None],
+    ) -> None:
+        self.link, self.mission, self.hooks, self.limits = link, mission, hooks, limits
+        self._executor, self._on_end = executor, on_end
+        self.machine = MissionMachine(mission.id)
+        self.part = 0
+        self.on_vehicle: list[MissionItemSpec] = mission.parts[0]  # the part it holds
+        self.total = len(self.on_vehicle)  # its items (MISSION_CURRENT's total)
+        self.uploads = 0  # transfers of this mission: which one the vehicle holds
+        self.pending: list[Sample] = []
+        self.started = False  # the vehicle reported the mission active since Start
+        self._last_state = 0
+        self._seq = 0
+        self._tasks: set[asyncio.Task[Any]] = set()
+        self._ending: asyncio.Task[Any] | None = None  # the task that ends the mission
+        self._closed = False
+        self.recoveries = self.rejoins = 0
+        #: the least depth into water or obstacles, and beyond the field's edge, since
+        #: the part set off (`_escape_from_here`)
+        self.escape = (0.0, 0.0)
+        #: the last waypoint taken as passed (`_move_on`): (upload, seq)
+        self.moved_on: tuple[int, int] | None = None
+        self.moved_from: tuple[float, float] | None = None
+        self.moved_at = time.monotonic()
+        self.stop_left: float | None = None
+        self._ticks = 0
+        self._drive_s = [_part_seconds(p) for p in mission.parts]
 
-    if TYPE_CHECKING:
-
-        def _get(self, name: str) -> Any: ...
-        def _set(self, **values: Any) -> None: ...
-        def _send(self, coro: Coroutine[Any, Any, None]) -> None: ...
-        async def _commands_done(self, timeout: float = 3.0) -> None: ...
-        async def _hold_vehicle(self) -> bool: ...
-        async def _arm(self) -> None: ...
-        async def _set_pump(self, value: float) -> None: ...
-        async def _transfer(self, items: list[MissionItemSpec]) -> UploadReport: ...
-        async def _finish(
-            self, status: str, reason: str | None, *, disarm: bool = True
-        ) -> None: ...
+    # -- what the control asks ------------------------------------------------------
+    @property
+    def phase(self) -> Phase:
+        return self.machine.phase
 
     @property
-    def _keep_out(self) -> KeepOut | None:
-        """The loaded mission's non-drivable ground (None before one is loaded)."""
-        return self.active.keep_out if self.active is not None else None
+    def ended(self) -> bool:
+        return self.machine.ended
 
-    def _guard(self, rec: Recording, lat: float, lon: float) -> None:
+    async def start(self) -> None:
+        """Arm, switch to mission mode and confirm the vehicle really drives it."""
+        if self.phase is not P.UPLOADED:
+            raise Conflict(f"mission {self.mission.id} is {self.phase}, not uploaded")
+        self._fire(E.START)
+        task = self._spawn(self._starting(), guarded=False)  # its refusal is the answer
+        try:
+            await asyncio.shield(task)
+        except asyncio.CancelledError:
+            if task.cancelled() and self.machine.phase is not P.STARTING:
+                raise Conflict(
+                    f"mission {self.mission.id} was stopped while it started ({self.phase})"
+                ) from None
+            raise
+
+    async def stop(self) -> str:
+        """Stop, whatever the phase: every task of the mission cancelled, then pump off,
+        HOLD, braked to a standstill and disarmed. Returns how it was held ("hold", or
+        "clear" when the vehicle would not hold and its mission was cleared)."""
+        if self.ended:
+            raise Conflict(f"mission {self.mission.id} has ended ({self.phase})")
+        if self._ending is not None:  # already braking to its end: see it through
+            await asyncio.shield(self._ending)
+            return "hold"
+        self._ending = asyncio.current_task()
+        if self.phase is P.UPLOADED:
+            self._fire(E.OPERATOR_STOP, "stopped before it started")
+            self._closed = True
+            await self._cancel_tasks()
+            await self.link.pump_off()
+            with contextlib.suppress(MissionRawError):
+                await self.link.clear_mission()
+            await self.link.disarm()
+            await self._finish(driven=False)
+            return "clear"
+        return await self._end_with(E.OPERATOR_STOP, "stopped by the operator")
+
+    async def fault(self, reason: str) -> None:
+        """End the mission interrupted (braked, pump off, disarmed) with ``reason``."""
+        me = asyncio.current_task()
+        if self.ended or self._ending not in (None, me):
+            return
+        self._ending = me
+        await self._end_with(E.FAULT, reason)
+
+    async def _lost(self, reason: str) -> None:
+        """The vehicle is gone: the mission ends interrupted without a word to it."""
+        if not self.ended:
+            await self._end_with(E.LOST, reason)
+
+    async def _end_with(self, event: Event, reason: str) -> str:
+        """End on ``event``: close the mission to its own tasks, cancel them, wait until
+        no vehicle call is in flight, brake (unless the vehicle is gone), store."""
+        self._fire(event, reason)
+        self._closed = True
+        await self._cancel_tasks()
+        how = "hold"
+        if self.phase is P.BRAKING:
+            if not await self.link.quiet(5.0):
+                log.warning(
+                    "mission %s: a vehicle call still runs: braking anyway", self.mission.id
+                )
+            how = await self._brake()
+        await self._finish(driven=True)
+        return how
+
+    # -- what the link tells --------------------------------------------------------
+    def on_position(self, lat: float, lon: float) -> None:
+        if self.phase not in ACTIVE:
+            return
+        self.pending.append(Sample(time.time(), lat, lon, self.link.get("pump") or 0.0))
+        if self.moved_from is None or distance_m(self.moved_from, (lat, lon)) > MOVED_M:
+            self.moved_from, self.moved_at = (lat, lon), time.monotonic()
+        if self.phase is P.DRIVING and not self._closed:
+            self._guard(lat, lon)
+            if self.phase is P.DRIVING:
+                self._move_on(lat, lon)
+
+    def on_reading(self, value: float, lat: float, lon: float) -> None:
+        if self.phase in ACTIVE:
+            pump = self.link.get("pump") or 0.0
+            self.pending.append(Sample(time.time(), lat, lon, pump, value))
+
+    def on_current(self, seq: int, total: int, state: int) -> None:
+        if self.phase is P.STARTING and not self.started:
+            self.started = state in (3, 4) or (state == 5 and self._last_state in (2, 3, 4))
+            self._last_state = state
+        if self.phase in ACTIVE and seq != self._seq:
+            self._seq = seq
+            self._save()
+        if self.phase is P.DRIVING and state == 5 and total == self.total and not self._closed:
+            self._part_done(None)
+
+    def on_tick(self) -> None:
+        if self.phase not in ACTIVE or self._closed:
+            return
+        self._ticks += 1
+        if self._ticks % 2 == 0:
+            self._spawn(self._flush())
+        self.link.set(time_left_s=self.time_left())
+        if self.link.lost_at is not None:
+            self.moved_at = time.monotonic()  # standing still is not known while it is gone
+            gone = self.link.lost_for
+            if gone > self.limits.lost_timeout_s:
+                self._spawn_end(self._lost(f"no message from the rover for {gone:.0f} s"))
+            return
+        self._stall_check()
+
+    # -- starting -------------------------------------------------------------------
+    async def _starting(self) -> None:
+        began = time.monotonic()
+        # The state before the start (not started, after the upload): a short first part
+        # can be complete before anyone sees it active.
+        self._last_state = self.link.current.get("state", 0)
+        self._escape_from_here()
+        self.link.set(mission_id=self.mission.id, part=1, parts=len(self.mission.parts))
+        try:
+            # The pump off before the motors arm: an output never set reads mid-scale
+            # once armed (the simulator's 1500 us: half flow) until the mission's first
+            # item sets it, and a transit was recorded with 0.04 L.
+            await self.link.pump_off()
+            # Always: the armed flag may still say armed just after a disarm (a
+            # campaign's next cruise started within a second of the last one's end, and
+            # the rover sat disarmed in MISSION mode for good).
+            await self.link.arm()
+            await self.link.start_mission()
+            deadline = time.monotonic() + self.limits.confirm_timeout_s
+            while not self.started:
+                if time.monotonic() > deadline:
+                    words = self.link.texts_since(began) or f"it stayed in {self.link.get('mode')}"
+                    raise Conflict(f"the rover did not start the mission: {words}")
+                await asyncio.sleep(0.05)
+        except (ActionError, MissionRawError) as exc:
+            words = self.link.texts_since(began)
+            await self._refused()
+            raise Conflict(
+                f"the rover refused to start: {exc.result.name}" + (f" ({words})" if words else "")
+            ) from None
+        except Conflict:
+            await self._refused()
+            raise
+        self._fire(E.DRIVING)
+        self.link.set(recording=True)
+
+    async def _refused(self) -> None:
+        """A start that failed leaves the mission uploaded and the rover disarmed."""
+        self._fire(E.START_REFUSED, "the vehicle would not start it")
+        self.pending.clear()
+        self.started = False
+        await self.link.disarm()
+
+    # -- driving: the guard ---------------------------------------------------------
+    def _guard(self, lat: float, lon: float) -> None:
         """Put a rover that left the part it drives back on it (see `app.rover.guard`)."""
-        if rec.recovering or rec.advancing or self._finishing or not self._on_vehicle:
+        if self.link.current.get("state") != 3 or self.link.get("mode") != "MISSION":
             return
-        if self._current.get("state") != 3 or self._get("mode") != "MISSION":
-            return
-        off = distance_to_route(lat, lon, self._on_vehicle)
-        keep_out = self._keep_out
+        off = distance_to_route(lat, lon, self.on_vehicle)
+        keep_out = self.mission.keep_out
         deep = keep_out.depth(lat, lon) if keep_out is not None else 0.0
         out = keep_out.beyond(lat, lon) if keep_out is not None else 0.0
         # A part that set off from inside may drive out, not deeper (`_escape_from_here`).
-        rec.escape = (min(rec.escape[0], deep), min(rec.escape[1], out))
-        deep_ok = max(self.keep_out_m, rec.escape[0] + ESCAPE_SLACK_M)
-        out_ok = max(self.edge_m + EDGE_SLACK_M, rec.escape[1] + EDGE_ESCAPE_M)
-        if off > self.off_route_m or deep > deep_ok or out > out_ok:
-            rec.recovering = True
-            self._hold_task = self._loop.create_task(self._recover(rec, off, deep, out))
+        self.escape = (min(self.escape[0], deep), min(self.escape[1], out))
+        deep_ok = max(self.limits.keep_out_m, self.escape[0] + ESCAPE_SLACK_M)
+        edge_m = keep_out.edge_m if keep_out is not None else 0.0
+        out_ok = max(edge_m + EDGE_SLACK_M, self.escape[1] + EDGE_ESCAPE_M)
+        if off > self.limits.off_route_m or deep > deep_ok or out > out_ok:
+            self.recoveries += 1
+            why = (
+                f"{off:.0f} m off, {deep:.1f} m into water or obstacles, {out:.1f} m beyond "
+                "the field's edge"
+            )
+            if self.recoveries > MAX_RECOVERIES:
+                self._spawn_end(
+                    self.fault(
+                        f"the rover left its route {self.recoveries} times in part "
+                        f"{self.part + 1} ({why})"
+                    )
+                )
+                return
+            seq = self.link.current.get("seq", 0)
+            log.warning(
+                "rover off its route: %s, heading for item %d of part %d: holding it and "
+                "sending the rest of the part from where it stands",
+                why,
+                seq,
+                self.part + 1,
+            )
+            self._fire(E.OFF_ROUTE, why)
+            self._spawn(self._resend_from_here(seq))
 
-    def _move_on(self, rec: Recording, lat: float, lon: float) -> None:
+    def _move_on(self, lat: float, lon: float) -> None:
         """Take a waypoint the rover passed wide of as reached: PX4 is told to go on to
         the item after it (`app.rover.guard.past_waypoint` says why)."""
-        if rec.recovering or rec.advancing or self._finishing or not self._on_vehicle:
+        if self.link.current.get("state") != 3 or self.link.get("mode") != "MISSION":
             return
-        if self._current.get("state") != 3 or self._get("mode") != "MISSION":
-            return
-        seq = self._current.get("seq", 0)
-        if rec.moved_on is not None and rec.moved_on >= (self._uploads, seq):
+        items, seq = self.on_vehicle, self.link.current.get("seq", 0)
+        if self.moved_on is not None and self.moved_on >= (self.uploads, seq):
             return  # once, and never back: PX4 may be past the item it last reported
-        beyond = past_waypoint(self._on_vehicle, seq, lat, lon)
+        beyond = past_waypoint(items, seq, lat, lon)
         if beyond is None or beyond < PASSED_M:
             return
-        rec.moved_on = (self._uploads, seq)
-        active = self.active
-        if all(it.command != NAV_WAYPOINT for it in self._on_vehicle[seq + 1 :]):
-            stop = self._on_vehicle[seq]
-            if active is None or distance_m((lat, lon), stop.latlon) > STOP_PASSED_M:
+        self.moved_on = (self.uploads, seq)
+        if all(it.command != NAV_WAYPOINT for it in items[seq + 1 :]):
+            if distance_m((lat, lon), items[seq].latlon) > STOP_PASSED_M:
                 return  # far off to the side: the guard brings it back
             log.info(
                 "rover passed the stop at item %d of part %d outside PX4's acceptance "
                 "radius: held where it is",
                 seq,
-                rec.part + 1,
+                self.part + 1,
             )
-            rec.advancing = True
-            self._hold_task = self._loop.create_task(self._stop_past_end(rec, active))
+            closing = items[-1] if items and items[-1].command == DO_SET_ACTUATOR else None
+            self._part_done(closing.param1 if closing is not None else None)
             return
-        heading = self._get("heading")
-        keep_out = self._keep_out
-        if keep_out is not None and heading is not None and rec.rejoins < MAX_REJOINS:
+        heading, keep_out = self.link.get("heading"), self.mission.keep_out
+        if keep_out is not None and heading is not None and self.rejoins < MAX_REJOINS:
             clear = clearance_onto_next_leg(
-                self._on_vehicle, seq, lat, lon, heading, keep_out, self.vehicle
+                items, seq, lat, lon, heading, keep_out, self.link.vehicle
             )
-            if clear < self.rejoin_clearance_m:
+            if clear < self.limits.rejoin_clearance_m:
                 log.info(
                     "rover passed item %d of part %d outside PX4's acceptance radius, and "
                     "PX4's way back onto the next leg comes %.2f m from water, obstacles or "
                     "the field's edge: holding it and turning it onto that leg",
                     seq,
-                    rec.part + 1,
+                    self.part + 1,
                     clear,
                 )
-                rec.rejoins += 1
-                rec.recovering = True
-                self._hold_task = self._loop.create_task(self._resend_from_here(rec, seq + 1))
+                self.rejoins += 1  # not counted as a recovery
+                self._fire(E.OFF_ROUTE, "a waypoint passed wide near no-go ground")
+                self._spawn(self._resend_from_here(seq + 1))
                 return
         log.info(
             "rover passed item %d of part %d outside PX4's acceptance radius: going on",
             seq,
-            rec.part + 1,
+            self.part + 1,
         )
-        self._send(self._set_current(rec, seq + 1, self._uploads))
+        self._send(self._set_current(seq + 1, self.uploads))
 
-    async def _stop_past_end(self, rec: Recording, active: ActiveMission) -> None:
-        """End a part whose last waypoint the rover passed wide of, as PX4 would have on
-        reaching it: HOLD, the pump as the part's closing item sets it, then its stop.
-        PX4 itself drives straight on for good (SITL: a 45-degree turn 0.95 m before a
-        spray stop, missed; 3.8 m on, spraying, then the guard's 12 m loop back)."""
-        try:
-            await self._hold_vehicle()
-            closing = self._on_vehicle[-1] if self._on_vehicle else None
-            if closing is not None and closing.command == DO_SET_ACTUATOR:
-                with contextlib.suppress(Exception):
-                    await self._set_pump(closing.param1)
-        except BaseException:
-            rec.advancing = False
-            raise
-        await self._advance(rec, active)
-
-    async def _set_current(self, rec: Recording, seq: int, upload: int) -> None:
-        """Send one MISSION_SET_CURRENT for ``seq``, and nothing after it.
-
-        Not MAVSDK's ``set_current_mission_item``: it sends MISSION_SET_CURRENT again for
-        every MISSION_CURRENT that names another item, and PX4 answers only in its 1 Hz
-        MISSION_CURRENT stream (0.5 s in SITL), so a rover that reached ``seq`` meanwhile
-        was sent back to it, and then through the rest of its part inside a 3 m
-        acceptance radius. DO_SET_MISSION_CURRENT, which has an ACK, is UNSUPPORTED on
-        this PX4 (docs/rover.md)."""
-        from mavsdk.plugins.mavlink_direct import MavlinkDirectError
-
-        # PX4 may have reached it after all, or the part been replaced or be being
-        # replaced (a recovery, the next part) meanwhile.
-        if self._uploads != upload or self._current.get("seq") != seq - 1:
+    async def _set_current(self, seq: int, upload: int) -> None:
+        # PX4 may have reached it after all, or the part been replaced meanwhile.
+        if self.uploads != upload or self.link.current.get("seq") != seq - 1:
             return
-        if rec.recovering or rec.advancing or self._finishing:
+        if self.phase is not P.DRIVING or self._closed:
             return
-        sysid = await self._system.get_system_id()
-        try:
-            await self.direct.send_message(to_autopilot("MISSION_SET_CURRENT", sysid, seq=seq))
-        except MavlinkDirectError as exc:
-            log.warning("could not move the rover on to item %d: %s", seq, exc)
+        await self.link.set_current(seq)
 
-    async def _recover(self, rec: Recording, off: float, deep: float, out: float) -> None:
-        seq = self._current.get("seq", 0)
-        rec.recoveries += 1
-        if rec.recoveries > 3:
-            try:
-                await self._hold_vehicle()
-                log.warning("rover off its route a 4th time in part %d: stopping", rec.part + 1)
-                await self._finish(
-                    "interrupted",
-                    f"the rover left its route {rec.recoveries} times in part {rec.part + 1} "
-                    f"({off:.0f} m off, {deep:.1f} m into water or obstacles, {out:.1f} m "
-                    "beyond the field's edge)",
-                )
-            finally:
-                rec.recovering = False
-            return
-        log.warning(
-            "rover %.1f m off its route, %.1f m into water or obstacles and %.1f m beyond "
-            "the field's edge, heading for item %d of part %d: holding it and sending the "
-            "rest of the part from where it stands",
-            off,
-            deep,
-            out,
-            seq,
-            rec.part + 1,
-        )
-        await self._resend_from_here(rec, seq)
-
-    async def _resend_from_here(self, rec: Recording, seq: int) -> None:
+    async def _resend_from_here(self, seq: int) -> None:
         """Hold the rover, then send the part from item ``seq`` on, setting off from where
         it stands with a turn onto the leg into that item (`app.rover.guard.rest_of_part`)."""
-        from mavsdk.plugins.mission_raw import MissionRawError
-
         try:
-            await self._hold_vehicle()
-            lat, lon = self._get("lat"), self._get("lon")
-            self._escape_from_here(rec)
+            await self.link.hold()
+            where = self.link.position
+            if where is None:
+                raise RoverUnavailable("the rover reports no position")
+            self._escape_from_here()
             part = rest_of_part(
-                self._on_vehicle, seq, lat, lon, self._get("heading"), keep_out=self._keep_out
+                self.on_vehicle,
+                seq,
+                *where,
+                self.link.get("heading"),
+                keep_out=self.mission.keep_out,
             )
-            await self._commands_done()
             await self._transfer(part)
-            rec.total = len(part)
-            await self.mission.start_mission()
+            await self.link.start_mission()
         except (Conflict, RoverUnavailable, MissionRawError) as exc:
-            await self._finish("interrupted", f"could not put the rover back on its route: {exc}")
-        finally:
-            rec.recovering = False
+            self._spawn_end(self.fault(f"could not put the rover back on its route: {exc}"))
+            return
+        self._fire(E.DRIVING)
 
-    async def _advance(self, rec: Recording, active: ActiveMission) -> None:
-        """A part has ended: wait out its stop, then upload and start the next part."""
-        from mavsdk.plugins.action import ActionError
-        from mavsdk.plugins.mission_raw import MissionRawError
+    def _stall_check(self) -> None:
+        """End a mission whose rover stands still while it should drive. Its mission
+        would wait for ever: a disarmed PX4 rover in MISSION mode said "active" for 240 s
+        (a campaign's second cruise), and a stuck one, or one PX4 put in HOLD itself,
+        would too. Stops, the pilot's own holds and uploads are not standing still."""
+        now = time.monotonic()
+        if self.phase is not P.DRIVING:
+            self.moved_at = now
+            return
+        still = now - self.moved_at
+        if still <= self.limits.stall_timeout_s:
+            return
+        mode, armed = self.link.get("mode"), self.link.get("armed")
+        log.warning("rover has not moved for %.0f s in part %d: stopping", still, self.part + 1)
+        self._spawn_end(
+            self.fault(
+                f"the rover has not moved for {still:.0f} s in part {self.part + 1} "
+                f"({mode or 'no mode'}, {'armed' if armed else 'disarmed'})"
+            )
+        )
 
-        stop = active.stop_after(rec.part)
-        watch = _HoldWatch(self._get("lat"), self._get("lon"))
+    # -- a part's end, its stop, the next part ---------------------------------------
+    def _part_done(self, closing_pump: float | None, left: float | None = None) -> None:
+        """The vehicle ended the part (or passed its last waypoint wide: then HOLD and
+        the pump as the part's closing item sets it, ``closing_pump``): its stop, then
+        the next part, or the end."""
+        stop = self.mission.stop_after(self.part)
+        last = self.part == len(self.mission.parts) - 1
+        if stop is not None:
+            self._fire(E.REFILL_STOP if stop.refill else E.SPRAY_STOP)
+            self._spawn(self._at_stop(stop, last, closing_pump, left))
+        elif last:
+            self._fire(E.ROUTE_END)
+            self._spawn_end(self._brake_and_finish())
+        else:
+            self._fire(E.PART_END)
+            self._spawn(self._next_part(disarmed=False, closing_pump=closing_pump))
+
+    async def _at_stop(
+        self, stop: Stop, last: bool, closing_pump: float | None, left: float | None
+    ) -> None:
+        """Wait out a stop, counted on the vehicle's clock, with the rover held still."""
+        if closing_pump is not None:
+            await self.link.hold()
+            await self.link.set_pump(closing_pump)
+        kind = "refill" if stop.refill else "spray"
+        watch = _HoldWatch(self.link.position)
+        self.stop_left = stop.seconds if left is None else max(left, 0.0)
+        self._save()
+        last_tick = saved = time.monotonic()
+        while self.stop_left > 0:
+            self.link.set(holding=kind, hold_left_s=round(self.stop_left, 1))
+            await asyncio.sleep(min(self.stop_left / self.link.clock_rate(), 0.1))
+            now = time.monotonic()
+            self.stop_left -= (now - last_tick) * self.link.clock_rate()
+            last_tick = now
+            await self._keep_still(watch)
+            if now - saved > 1.0:
+                saved = now
+                self._save()
+        self.stop_left = None
+        self.link.set(holding=None, hold_left_s=None)
+        if last:
+            self._fire(E.ROUTE_END)
+            self._spawn_end(self._brake_and_finish())
+            return
+        self._fire(E.STOP_OVER)
+        await self._next_part(disarmed=watch.disarmed)
+
+    async def _next_part(self, *, disarmed: bool, closing_pump: float | None = None) -> None:
+        """Upload the next part from where the rover stands, arm it if it was disarmed,
+        start it. While the vehicle is lost this waits for it (the lost timeout ends
+        the mission); other failures are tried again, `PART_TRIES` in all."""
+        if closing_pump is not None:
+            await self.link.hold()
+            await self.link.set_pump(closing_pump)
+        part = self._from_here(self.mission.parts[self.part + 1])
         try:
-            if stop is not None:
-                kind = "refill" if stop.refill else "spray"
-                end = time.monotonic() + stop.seconds
-                while (left := end - time.monotonic()) > 0:
-                    self._set(holding=kind, hold_left_s=round(left, 1))
-                    await asyncio.sleep(min(left, 0.1))
-                    await self._stop_creeping(watch, active)
-                self._set(holding=None, hold_left_s=None)
-            if rec.part == len(active.parts) - 1:
-                await self._finish("complete", None)
-                return
-            part = self._from_here(active.parts[rec.part + 1])
-            for attempt in range(4):
-                try:
-                    await self._commands_done()
+            async for attempt in AsyncRetrying(
+                retry=retry_if_exception_type(PART_ERRORS),
+                stop=_WhileThere(self.link, PART_TRIES),
+                wait=wait_fixed(1.0),
+                before_sleep=lambda s: log.warning(
+                    "part %d of mission %s: %s",
+                    self.part + 2,
+                    self.mission.id,
+                    s.outcome.exception() if s.outcome else None,
+                ),
+                reraise=True,
+            ):
+                with attempt:
+                    await self._until_found()
                     await self._transfer(part)
-                    rec.total = len(part)
-                    # Disarmed to stop a creep (below): telemetry may not say so yet.
-                    if watch.disarmed or not self._get("armed"):
-                        await self._arm()  # asks again while PX4 denies it for a moment
-                    await self.mission.start_mission()
-                    break
-                except (Conflict, RoverUnavailable, MissionRawError, ActionError) as exc:
-                    log.warning("part %d of mission %s: %s", rec.part + 2, rec.mission_id, exc)
-                    if attempt == 3:
-                        await self._finish("interrupted", f"part {rec.part + 2} failed: {exc}")
-                        return
-                    await asyncio.sleep(1.0)
-            rec.part += 1
-            rec.recoveries = rec.rejoins = 0  # the limits are per part
-            self._escape_from_here(rec)
-            self._set(part=rec.part + 1)
-        finally:
-            rec.advancing = False
-
-    def _escape_from_here(self, rec: Recording) -> None:
-        """A part that sets off where the rover stands: if that is inside water or
-        obstacles, or past the field's edge, the rover can only drive out from there, so
-        the guard lets it go no deeper than that (plus slack) for the rest of the part.
-        Held 0.7 m past the edge, a farm run's every recovery set it off again at once."""
-        lat, lon, keep_out = self._get("lat"), self._get("lon"), self._keep_out
-        if keep_out is None or lat is None or lon is None:
-            rec.escape = (0.0, 0.0)
+                    # Disarmed to stop a creep: telemetry may not say so yet.
+                    if disarmed or not self.link.get("armed"):
+                        await self.link.arm()  # asks again while PX4 denies it
+                    await self.link.start_mission()
+        except PART_ERRORS as exc:
+            self._spawn_end(self.fault(f"part {self.part + 2} failed: {exc}"))
             return
-        rec.escape = (keep_out.depth(lat, lon), keep_out.beyond(lat, lon))
+        self.part += 1
+        self.recoveries = self.rejoins = 0  # the limits are per part
+        self._escape_from_here()
+        self.link.set(part=self.part + 1)
+        self._fire(E.DRIVING)
 
-    async def _stop_creeping(self, watch: _HoldWatch, active: ActiveMission) -> None:
-        """Keep a rover still during a stop. PX4's rover in HOLD drives back to its hold
-        point when it coasted past it, in a loop (once 5 m into the pond from a refill
-        point): the hold point follows a coasting rover (`_hold_here`), and a rover that
-        moves anyway is disarmed, motors and pump off at once; the next part arms it."""
-        lat, lon = self._get("lat"), self._get("lon")
-        if watch.disarmed or lat is None or lon is None or not self._get("armed"):
-            return
-        if watch.off_hold_m(lat, lon) > RECENTRE_M and time.monotonic() - watch.moved_at > 0.2:
-            watch.held_at, watch.moved_at = (lat, lon), time.monotonic()
-            self._send(self._hold_here(lat, lon))
-        drift = watch.drift_m(lat, lon)
-        deep = active.keep_out.depth(lat, lon) if active.keep_out is not None else 0.0
-        if drift <= self.hold_drift_m and deep <= self.keep_out_m:
-            return
-        from mavsdk.plugins.action import ActionError
+    async def _until_found(self) -> None:
+        while self.link.lost_at is not None:
+            await asyncio.sleep(0.2)
 
+    async def _transfer(self, part: list[MissionItemSpec]) -> None:
+        if self._closed:
+            raise _Closed
+        await self.link.transfer(part)
+        self.on_vehicle, self.total = part, len(part)
+        self.uploads += 1
+
+    async def _keep_still(self, watch: _HoldWatch) -> None:
+        """Keep a rover still while it is held. PX4's rover in HOLD drives back to its
+        hold point when it coasted past it, in a loop (once 5 m into the pond from a
+        refill point): the hold point follows a coasting rover, and a rover that moves
+        anyway is disarmed, motors and pump off at once; the next part arms it."""
+        where = self.link.position
+        if watch.disarmed or where is None or not self.link.get("armed"):
+            return
+        if watch.off_hold_m(*where) > RECENTRE_M and time.monotonic() - watch.moved_at > 0.2:
+            watch.held_at, watch.moved_at = where, time.monotonic()
+            log.info("rover coasting while held: its hold point moved to where it stands")
+            self._send(self.link.hold_at(*where))
+        drift = watch.drift_m(*where)
+        keep_out = self.mission.keep_out
+        deep = keep_out.depth(*where) if keep_out is not None else 0.0
+        if drift <= self.limits.hold_drift_m and deep <= self.limits.keep_out_m:
+            return
         watch.disarmed = True
         log.warning(
             "rover moving during a stop (%.1f m from where it stopped, %.1f m into water or "
@@ -348,55 +583,280 @@ class MissionPilot:
             drift,
             deep,
         )
-        try:
-            await self.action.disarm()
-        except ActionError as exc:
-            log.warning("could not disarm the creeping rover: %s", exc)
+        await self.link.disarm()
 
-    async def _hold_here(self, lat: float, lon: float) -> None:
-        """Move PX4's hold point to where the rover coasted: held more than NAV_ACC_RAD
-        (0.5 m) from it, PX4's rover drives back, which an Ackermann rover does in a loop
-        at cruise speed (SITL: coasting 0.5 m at 0.6 m/s with the throttle at 0, then a
-        circle at 1.4 m/s). DO_REPOSITION to where it stands keeps it within the radius."""
-        from mavsdk.plugins.action import ActionError
-
-        log.info("rover coasting at a stop: its hold point moved to where it stands")
-        try:
-            await self.action.goto_location(lat, lon, self._altitude, math.nan)
-        except ActionError as exc:
-            log.warning("could not move the hold point to the coasting rover: %s", exc)
+    def _escape_from_here(self) -> None:
+        """A part that sets off where the rover stands: if that is inside water or
+        obstacles, or past the field's edge, the rover can only drive out from there, so
+        the guard lets it go no deeper than that (plus slack) for the rest of the part.
+        Held 0.7 m past the edge, a farm run's every recovery set it off again at once."""
+        where, keep_out = self.link.position, self.mission.keep_out
+        if keep_out is None or where is None:
+            self.escape = (0.0, 0.0)
+            return
+        self.escape = (keep_out.depth(*where), keep_out.beyond(*where))
 
     def _from_here(self, part: list[MissionItemSpec]) -> list[MissionItemSpec]:
-        """The part setting off from where the rover stands (`set_off_from`).
+        """The part setting off from where the rover stands (`set_off_from`): a rover
+        that braked a little past the stop would otherwise turn round to reach the
+        planned point first (a PX4 rover circles back to a waypoint it overshot)."""
+        where = self.link.position
+        return part if where is None else set_off_from(part, *where)
 
-        A rover that braked a little past the stop would otherwise turn round to reach
-        the planned point first: a PX4 rover circles back to a waypoint it overshot.
-        """
-        lat, lon = self._get("lat"), self._get("lon")
-        if lat is None or lon is None:
-            return part
-        return set_off_from(part, lat, lon)
+    # -- the end --------------------------------------------------------------------
+    async def _brake_and_finish(self) -> None:
+        await self._brake()
+        await self._finish(driven=True)
+
+    async def _brake(self) -> str:
+        self._save()
+        return await brake(self.link, self.limits)
+
+    async def _finish(self, *, driven: bool) -> None:
+        """Store the cruise and say the mission ended (only once it is stored, so a page
+        that sees the end can load the cruise at once)."""
+        if self.phase is P.BRAKING:
+            self._fire(E.BRAKED)
+        self._closed = True
+        await self._flush()
+        assert self.machine.outcome is not None
+        outcome, reason = self.machine.outcome.value, self.machine.reason
+        loop = asyncio.get_running_loop()
+        try:
+            await loop.run_in_executor(
+                self._executor, self.hooks.finish, self.mission.id, outcome, reason, driven
+            )
+        except Exception:
+            log.exception("could not store the cruise of mission %s", self.mission.id)
+        self.link.set(
+            recording=False,
+            holding=None,
+            hold_left_s=None,
+            part=None,
+            parts=None,
+            mission_id=None,
+            phase=outcome,
+            time_left_s=None,
+        )
+        self._on_end(self)
+
+    async def _flush(self) -> None:
+        if not self.pending:
+            return
+        rows, self.pending = self.pending, []
+        loop = asyncio.get_running_loop()
+        try:
+            await loop.run_in_executor(
+                self._executor, self.hooks.save_samples, self.mission.id, rows
+            )
+        except Exception:
+            log.exception(
+                "could not store %d track samples of mission %s", len(rows), self.mission.id
+            )
+            self.pending = rows + self.pending
+
+    # -- after a restart ------------------------------------------------------------
+    async def take_up(self, held: int | None) -> None:
+        """Take up the mission a restarted server found stored as ``mission.phase``
+        (its progress in ``mission.progress``), the vehicle holding part ``held`` (None:
+        none of this mission's parts)."""
+        progress = self.mission.progress or {}
+        phase = Phase(self.mission.phase)
+        state = self.link.current.get("state", 0)
+        if phase is P.UPLOADED:
+            return  # nothing ran: Start as usual (it fails if the vehicle lost the part)
+        self.started = True
+        self.part = int(progress.get("part", held or 0))
+        if phase is P.BRAKING:  # a Stop, or an end, under way when the server stopped
+            outcome = Phase(progress.get("outcome") or "stopped")
+            self.machine.restore(P.BRAKING, outcome, progress.get("reason"))
+            self._spawn_end(self._brake_and_finish())
+            return
+        self.machine.restore(P.DRIVING)
+        if held is None:
+            self._spawn_end(self.fault("the rover holds another mission after a restart"))
+            return
+        self.part = held
+        self.on_vehicle = self.mission.parts[held]
+        self.total = len(self.on_vehicle)
+        self.link.set(
+            mission_id=self.mission.id, recording=True, part=held + 1, parts=len(self.mission.parts)
+        )
+        self._escape_from_here()
+        stopped_at = int(progress.get("part", -1))
+        if phase in STOPS and stopped_at == held and state == 5:
+            left = float(progress.get("stop_left_s") or 0.0)
+            at, rate = float(progress.get("at") or time.time()), float(progress.get("rate") or 1.0)
+            left -= (time.time() - at) * rate  # the vehicle held the stop meanwhile
+            log.info("mission %s: taking up its stop with %.1f s left", self.mission.id, left)
+            self._part_done(None, left=left)
+        elif phase is P.ADVANCING and stopped_at == held and state == 5:
+            self.machine.restore(P.ADVANCING)  # its stop is over: on to the next part
+            self._spawn(self._next_part(disarmed=not self.link.get("armed")))
+        elif state == 5:  # the part ended while no one was watching: its stop from now
+            self._part_done(None)
+        elif state in (3, 4) and self.link.get("armed"):
+            log.info("resumed mission %s (part %d) after a restart", self.mission.id, held + 1)
+        else:
+            self._spawn_end(self.fault("the rover was not driving it after a restart"))
+
+    # -- plumbing -------------------------------------------------------------------
+    def _fire(self, event: Event, reason: str | None = None) -> None:
+        self.machine.fire(event, reason)
+        self.link.set(phase=self.phase.value)
+        self._save()
+
+    def _save(self) -> None:
+        """Store where the mission is (in order, in the hooks' thread; not awaited)."""
+        progress = {
+            "phase": self.phase.value,
+            "outcome": self.machine.outcome.value if self.machine.outcome else None,
+            "reason": self.machine.reason,
+            "part": self.part,
+            "item": self._seq,
+            "stop_left_s": None if self.stop_left is None else round(self.stop_left, 2),
+            "at": time.time(),
+            "rate": round(self.link.clock_rate(), 3),
+        }
+        self._executor.submit(self.hooks.save_progress, self.mission.id, progress)
+
+    def time_left(self) -> float | None:
+        """Seconds the forecast says are left: the rest of the route's parts at their
+        speed and the stops to come, scaled to the forecast's total."""
+        if self.mission.seconds is None or self.phase in ENDED:
+            return None
+        stops = {s.part: s.seconds for s in self.mission.stops}
+        total = sum(self._drive_s) + sum(stops.values())
+        if total <= 0:
+            return None
+        part = self.part
+        done_share = _share_done(self.on_vehicle, self.link.current.get("seq", 0))
+        left = self._drive_s[part] * (1 - done_share) if self.phase is P.DRIVING else 0.0
+        if self.phase is P.DRIVING or self.phase is P.STARTING:
+            left += stops.get(part, 0.0)
+        elif self.phase in STOPS:
+            left += self.stop_left or 0.0
+        left += sum(self._drive_s[part + 1 :]) + sum(s for k, s in stops.items() if k > part)
+        return round(left * self.mission.seconds / total, 1)
+
+    def _spawn(self, coro: Coroutine[Any, Any, None], guarded: bool = True) -> asyncio.Task[None]:
+        """A task of this mission (a `stop` cancels it); ``guarded``: an error in it is
+        a bug, which ends the mission safely."""
+        loop = asyncio.get_running_loop()
+        task = loop.create_task(self._guarded(coro) if guarded else coro)
+        self._tasks.add(task)
+        task.add_done_callback(self._tasks.discard)
+        return task
+
+    def _spawn_end(self, coro: Coroutine[Any, Any, None]) -> None:
+        """A task that ends the mission: once one runs, no other starts."""
+        if self._ending is not None or self.ended:
+            coro.close()
+            return
+        self._ending = self._spawn(coro)
+
+    def _send(self, coro: Coroutine[Any, Any, None]) -> None:
+        """A one-off command of this mission (cancelled by a Stop like its other tasks)."""
+        task = self.link.send(coro)
+        self._tasks.add(task)
+        task.add_done_callback(self._tasks.discard)
+
+    async def _guarded(self, coro: Coroutine[Any, Any, None]) -> None:
+        try:
+            await coro
+        except (asyncio.CancelledError, _Closed):
+            raise
+        except Exception as exc:  # a bug: end the mission safely and say so
+            log.exception("mission %s: %s", self.mission.id, exc)
+            if not self.ended:
+                await self.fault(f"internal error: {type(exc).__name__}: {exc}")
+
+    async def _cancel_tasks(self) -> None:
+        """Cancel every task of this mission but the one calling, and wait for them."""
+        me = asyncio.current_task()
+        tasks = [t for t in self._tasks if t is not me and t is not self._ending]
+        for task in tasks:
+            task.cancel()
+        if tasks:
+            await asyncio.wait(tasks, timeout=5.0)
+
+
+async def brake(link: RoverLink, limits: PilotLimits) -> str:
+    """Pump off, HOLD, and wait for a standstill (the hold point following a coasting
+    rover) before disarming: a disarmed SIH rover coasts on almost without friction
+    (13 m and 41.6 m after two missions that ended at speed). Returns how it was held
+    ("hold", or "clear" when the vehicle would not hold and its mission was cleared)."""
+    if link.lost_at is not None:
+        return "hold"
+    await link.pump_off()
+    how = "hold"
+    if not await link.hold():
+        try:
+            await link.clear_mission()
+        except MissionRawError as exc:
+            log.warning("the rover would neither hold nor clear its mission: %s", exc)
+        how = "clear"
+    watch = _HoldWatch(link.position)
+    deadline = time.monotonic() + limits.brake_timeout_s
+    still_since: float | None = None
+    while link.lost_at is None:
+        if time.monotonic() > deadline:
+            log.warning(
+                "the rover still moves %.2f m/s after %.0f s of braking: disarming it",
+                link.get("speed") or 0.0,
+                limits.brake_timeout_s,
+            )
+            break
+        speed = link.get("speed")
+        if speed is not None and speed <= limits.still_m_s:
+            still_since = still_since or time.monotonic()
+            if time.monotonic() - still_since >= 1.0:
+                break
+        else:
+            still_since = None
+        where = link.position
+        if where is not None and watch.off_hold_m(*where) > RECENTRE_M:
+            watch.held_at = where
+            await link.hold_at(*where)
+        await asyncio.sleep(0.1)
+    await link.disarm()
+    return how
 
 
 @dataclass
 class _HoldWatch:
-    """Where the rover stood when a stop began, where PX4 holds it now, and whether it
+    """Where the rover stood when it was held, where PX4 holds it now, and whether it
     was disarmed since."""
 
-    lat: float | None
-    lon: float | None
+    at: tuple[float, float] | None
     disarmed: bool = False
     held_at: tuple[float, float] | None = None
     moved_at: float = 0.0
 
     def __post_init__(self) -> None:
-        if self.lat is not None and self.lon is not None:
-            self.held_at = (self.lat, self.lon)
+        self.held_at = self.at
 
     def drift_m(self, lat: float, lon: float) -> float:
-        if self.lat is None or self.lon is None:
-            return 0.0
-        return distance_m((self.lat, self.lon), (lat, lon))
+        return 0.0 if self.at is None else distance_m(self.at, (lat, lon))
 
     def off_hold_m(self, lat: float, lon: float) -> float:
-        return distance_m(self.held_at, (lat, lon)) if self.held_at is not None else 0.0
+        return 0.0 if self.held_at is None else distance_m(self.held_at, (lat, lon))
+
+
+def _part_seconds(items: list[MissionItemSpec]) -> float:
+    """Seconds a part's legs take at its speed (DO_CHANGE_SPEED), along its waypoints."""
+    pts = [it.latlon for it in items if it.command == NAV_WAYPOINT]
+    metres = sum(distance_m(a, b) for a, b in zip(pts[:-1], pts[1:], strict=True))
+    speed = next((it.param2 for it in items if it.command == 178 and it.param2 > 0), 1.0)
+    return metres / speed
+
+
+def _share_done(items: list[MissionItemSpec], seq: int) -> float:
+    """The share of a part's waypoint legs before item ``seq``."""
+    pts = [(k, it.latlon) for k, it in enumerate(items) if it.command == NAV_WAYPOINT]
+    legs = [distance_m(a, b) for (_, a), (_, b) in zip(pts[:-1], pts[1:], strict=True)]
+    total = sum(legs)
+    if total <= 0:
+        return 0.0
+    done = sum(leg for (k, _), leg in zip(pts[1:], legs, strict=True) if k < seq)
+    return min(done / total, 1.0) if math.isfinite(done) else 0.0

@@ -1,10 +1,9 @@
-"""Plain data the rover link shares with the app: its state, mission and track samples."""
+"""Plain data the rover package shares with the app: its state, mission and track samples."""
 
 from __future__ import annotations
 
 import math
-import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass
 from typing import Any
 
 from app.rover.builder import Stop
@@ -49,6 +48,15 @@ class RoverState:
     hold_left_s: float | None = None
     status_text: str | None = None
     lost_for_s: float | None = None
+    speed: float | None = None
+    #: the checksum (MISSION_CURRENT mission_id) of the mission the vehicle holds
+    vehicle_mission: int | None = None
+    #: the mission's phase (`app.rover.machine.Phase`) and the seconds its forecast says
+    #: are left
+    phase: str | None = None
+    time_left_s: float | None = None
+    #: metres the rover moved after its last mission ended (watched for a while after)
+    moved_after_end_m: float | None = None
 
     def as_dict(self) -> dict[str, Any]:
         return asdict(self)
@@ -61,9 +69,15 @@ class ActiveMission:
     id: int
     parts: list[list[MissionItemSpec]]
     stops: list[Stop]
-    running: bool = False
+    #: the phase it was left in (`app.rover.machine.Phase`): a restarted server takes it
+    #: up from there
+    phase: str = "uploaded"
     #: the field's non-drivable ground, for the route guard
     keep_out: KeepOut | None = None
+    #: the forecast's seconds (stops included), for the time left
+    seconds: float | None = None
+    #: where it was left, as the pilot last stored it (`app.rover.pilot.Progress`)
+    progress: dict[str, Any] | None = None
 
     def stop_after(self, part: int) -> Stop | None:
         return next((s for s in self.stops if s.part == part), None)
@@ -78,36 +92,6 @@ class Sample:
     lon: float
     flow: float
     drought: float | None = None
-
-
-@dataclass
-class Recording:
-    """The track of the running mission, waiting to be written."""
-
-    mission_id: int
-    part: int = 0
-    pending: list[Sample] = field(default_factory=list)
-    advancing: bool = False
-    #: the vehicle reported the mission active (or done after being not started): a
-    #: short first part can end before anyone looks.
-    started: bool = False
-    last_state: int = 0
-    #: items of the part on the vehicle (its MISSION_CURRENT total), and the times the
-    #: rover was put back on its route in this part (`app.rover.guard`)
-    total: int = 0
-    recoveries: int = 0
-    #: times the link turned the rover back onto a leg itself (`MissionPilot._move_on`)
-    rejoins: int = 0
-    #: the least depth into water or obstacles, and beyond the field's edge, since the
-    #: part set off (`MissionPilot._escape_from_here`)
-    escape: tuple[float, float] = (0.0, 0.0)
-    recovering: bool = False
-    #: the last waypoint the link took as passed (`MissionPilot._move_on`): (upload, seq)
-    moved_on: tuple[int, int] | None = None
-    #: where the rover last set off from and when (monotonic s): a rover that moves no
-    #: more while it should drive is stalled (`RoverLink._watchdog`)
-    moved_from: tuple[float, float] | None = None
-    moved_at: float = field(default_factory=time.monotonic)
 
 
 def real_position(lat: float, lon: float) -> bool:

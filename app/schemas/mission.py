@@ -17,6 +17,22 @@ class MissionState(StrEnum):
     interrupted = "interrupted"
 
 
+class MissionPhase(StrEnum):
+    """The rover state machine's phases (`app.rover.machine`, docs/rover.md)."""
+
+    uploaded = "uploaded"
+    starting = "starting"
+    driving = "driving"
+    recovering = "recovering"
+    spraying = "spraying"
+    refilling = "refilling"
+    advancing = "advancing"
+    braking = "braking"
+    complete = "complete"
+    stopped = "stopped"
+    interrupted = "interrupted"
+
+
 class Forecast(Read):
     """What the route model says the rover will do: driven metres, seconds (stops and
     refills included), litres sprayed, and how deep a turn cuts into no-go ground."""
@@ -43,6 +59,9 @@ class MissionRead(Read):
     plan_id: int | None
     round: int
     state: MissionState
+    phase: MissionPhase = Field(
+        description="where it is in the rover's state machine (docs/rover.md)"
+    )
     count: int = Field(description="mission items on the vehicle")
     waypoints: int
     checksum: str

@@ -31,7 +31,24 @@ class RoverStateRead(Read):
     mission_state: str | None
     part: int | None
     parts: int | None
-    holding: str | None = Field(description="why the rover stands: refill or dwell")
+    holding: str | None = Field(description="why the rover stands: refill or spray")
     hold_left_s: float | None
     status_text: str | None = Field(description="the vehicle's last status message")
     lost_for_s: float | None = Field(description="seconds since the rover last answered")
+    speed: float | None = Field(description="ground speed, m/s")
+    vehicle_mission: int | None = Field(
+        description="checksum of the mission the vehicle holds (MISSION_CURRENT's mission_id)"
+    )
+    phase: str | None = Field(description="the mission's phase (docs/rover.md)")
+    time_left_s: float | None = Field(
+        description="seconds the running mission's forecast says are left, stops included"
+    )
+    moved_after_end_m: float | None = Field(
+        description="metres the rover moved after its last mission ended (then held)"
+    )
+
+
+class RoverHalted(RoverStateRead):
+    """The rover's state once stopped, and how it was held."""
+
+    stopped: str = Field(description="hold, or clear when the vehicle would not hold")

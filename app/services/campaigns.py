@@ -27,7 +27,7 @@ from app.models.job import DONE
 from app.models.job import FINAL as JOB_FINAL
 from app.models.mission import COMPLETE as MISSION_COMPLETE
 from app.models.mission import ENDED
-from app.rover.link import RoverLink
+from app.rover.control import RoverControl
 from app.schemas.campaign import CampaignCreate
 from app.schemas.plan import PlanCreate
 from app.services import driving, fields, history, plans
@@ -98,7 +98,7 @@ class CampaignRunner:
         self,
         factory: Factory,
         settings: Settings,
-        link: RoverLink | None,
+        link: RoverControl | None,
         jobs: JobBackend,
         cpu: CpuPool,
     ) -> None:
@@ -211,7 +211,7 @@ class CampaignRunner:
         if job.state != DONE:
             raise Conflict(f"plan {plan_id} ended {job.state}: {job.error or 'no reason given'}")
         await self._update(c.id, step="uploading")
-        mission, _ = await driving.upload(
+        sent = await driving.upload(
             factory=self.factory,
             settings=self.settings,
             link=self.link,
@@ -219,6 +219,7 @@ class CampaignRunner:
             number=1,
             cpu=self.cpu,
         )
+        mission = sent.mission
         c = await self._update(c.id, step="starting", mission_ids=[*c.mission_ids, mission.id])
         await driving.start(factory=self.factory, link=self.link, mission_id=mission.id)
         await self._update(c.id, step="driving")

@@ -1,13 +1,14 @@
 """Driving a mission: the steps between the database and the rover link, in order.
 
 Every check that needs no rover comes first (a missing plan is a 404, not a 503); the
-link's work runs in the link's own thread (`RoverLink.call`), database work in a worker
+rover's work runs in the rover link's own thread (`RoverControl.call`), database work in a worker
 thread (anyio's, as Starlette's own thread pool is), so neither waits on the other's
 loop; nothing here imports the web framework.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Any
 
 from anyio.to_thread import run_sync as in_thread
@@ -20,7 +21,7 @@ from app.models import Mission
 from app.models.mission import RUNNING, UPLOADED
 from app.rover import exports
 from app.rover.builder import BuiltMission
-from app.rover.link import RoverLink
+from app.rover.control import RoverControl
 from app.rover.state import ActiveMission
 from app.services import fields, missions, plans
 from app.work import CpuPool
@@ -28,7 +29,17 @@ from app.work import CpuPool
 Factory = sessionmaker[Session]
 
 
-def require_link(link: RoverLink | None) -> RoverLink:
+@dataclass(frozen=True)
+class Sent:
+    """An uploaded mission: its record, what was built, and whether the vehicle's
+    read-back had the checksum of what was sent."""
+
+    mission: Mission
+    built: BuiltMission
+    verified: bool
+
+
+def require_link(link: RoverControl | None) -> RoverControl:
     if link is None:
         raise RoverUnavailable("no rover link is configured (set FIELDANT_ROVER_URL)")
     return link
@@ -46,7 +57,7 @@ async def build(
     *,
     factory: Factory,
     settings: Settings,
-    link: RoverLink | None,
+    link: RoverControl | None,
     plan_id: int,
     number: int,
     cpu: CpuPool | None = None,
@@ -64,7 +75,7 @@ async def _build(
     *,
     factory: Factory,
     settings: Settings,
-    link: RoverLink | None,
+    link: RoverControl | None,
     plan_id: int,
     number: int,
     cpu: CpuPool | None,
@@ -117,11 +128,11 @@ async def upload(
     *,
     factory: Factory,
     settings: Settings,
-    link: RoverLink | None,
+    link: RoverControl | None,
     plan_id: int,
     number: int,
     cpu: CpuPool | None = None,
-) -> tuple[Mission, BuiltMission]:
+) -> Sent:
     await _round_exists(factory, plan_id, number)
     link = require_link(link)
     plan, built = await _build(
@@ -138,11 +149,11 @@ async def transit(
     *,
     factory: Factory,
     settings: Settings,
-    link: RoverLink | None,
+    link: RoverControl | None,
     field_id: int,
     to: tuple[int, int],
     cpu: CpuPool | None = None,
-) -> tuple[Mission, BuiltMission]:
+) -> Sent:
     """Upload a transit: from where the rover stands to cell ``to``, pump off (start it
     as any mission). For a rover parked away from where the next cruise starts."""
     link = require_link(link)
@@ -169,14 +180,14 @@ async def transit(
 
 async def _send(
     factory: Factory,
-    link: RoverLink,
+    link: RoverControl,
     built: BuiltMission,
     *,
     plan: Any,
     number: int,
     field_id: int,
-) -> tuple[Mission, BuiltMission]:
-    """Upload the mission's first part, record it and give the link what it needs."""
+) -> Sent:
+    """Upload the mission's first part, record it and give the control what it needs."""
     report = await link.call(link.upload(built.parts[0]))
 
     def record() -> tuple[Mission, ActiveMission]:
@@ -194,7 +205,7 @@ async def _send(
 
     mission, active = await in_thread(record)
     link.load(active)
-    return mission, built
+    return Sent(mission, built, report.verified)
 
 
 async def _mission(factory: Factory, mission_id: int, *states: str) -> Mission:
@@ -208,7 +219,7 @@ async def _mission(factory: Factory, mission_id: int, *states: str) -> Mission:
     return await in_thread(read)
 
 
-async def start(*, factory: Factory, link: RoverLink | None, mission_id: int) -> Mission:
+async def start(*, factory: Factory, link: RoverControl | None, mission_id: int) -> Mission:
     """Arm the rover and start the uploaded mission; recorded as it drives."""
     await _mission(factory, mission_id, UPLOADED)
     link = require_link(link)
@@ -222,21 +233,30 @@ async def start(*, factory: Factory, link: RoverLink | None, mission_id: int) ->
 
 
 async def stop(
-    *, factory: Factory, settings: Settings, link: RoverLink | None, mission_id: int
+    *, factory: Factory, settings: Settings, link: RoverControl | None, mission_id: int
 ) -> Mission:
-    """Hold the rover and close the mission as stopped, with the cruise driven so far.
+    """Stop the mission in whatever phase it is (`app.rover.pilot.MissionPilot.stop`):
+    braked in HOLD, pump off, disarmed, closed as stopped with the cruise driven so far.
 
-    Works whatever the link remembers (a restarted server, say): if the link was not
-    recording this mission, the mission is closed here from its stored track.
+    Works whatever the control remembers (a restarted server, say): if it was not
+    piloting this mission, the rover is stopped all the same and the mission closed
+    here from its stored track.
     """
-    await _mission(factory, mission_id, RUNNING)
+    await _mission(factory, mission_id, UPLOADED, RUNNING)
     link = require_link(link)
     how = await link.call(link.stop_mission(mission_id))
 
     def close() -> Mission:
         with session_scope(factory) as s:
             mission = missions.get(session=s, mission_id=mission_id)
-            if mission.state == RUNNING:
+            if mission.state == UPLOADED:
+                missions.end_undriven(
+                    session=s,
+                    mission_id=mission_id,
+                    status="stopped",
+                    reason="stopped before it started",
+                )
+            elif mission.state == RUNNING:
                 missions.store_cruise(
                     session=s,
                     settings=settings,

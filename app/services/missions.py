@@ -25,8 +25,9 @@ from app.rover.builder import (
     build_mission,
     transit_mission,
 )
+from app.rover.geo import distance_m
 from app.rover.guard import KeepOut
-from app.rover.protocol import NAV_WAYPOINT, MissionItemSpec, checksum, distance_m
+from app.rover.protocol import NAV_WAYPOINT, MissionItemSpec, checksum
 from app.rover.state import ActiveMission, Sample
 from app.services import fields, plans
 from app.services.fields import georef_of, grid_of
@@ -250,8 +251,10 @@ def active_of(*, session: Session, mission: Mission) -> ActiveMission:
         id=mission.id,
         parts=[[MissionItemSpec(**it) for it in part] for part in mission.parts],
         stops=[Stop(**s) for s in mission.stops],
-        running=mission.state == RUNNING,
+        phase=mission.phase if mission.state in (UPLOADED, RUNNING) else mission.state,
         keep_out=KeepOut(grid, georef_of(field)),
+        seconds=(mission.forecast or {}).get("seconds"),
+        progress=mission.progress,
     )
 
 
@@ -271,8 +274,36 @@ def list_for_field(
 
 def mark_running(*, session: Session, mission_id: int) -> Mission:
     mission = get(session=session, mission_id=mission_id)
-    mission.state, mission.started_at = RUNNING, utcnow()
+    if mission.state == UPLOADED:
+        mission.state, mission.started_at = RUNNING, utcnow()
     return mission
+
+
+# Phases (`app.rover.machine.Phase`) in which a mission counts as running.
+RUNNING_PHASES = frozenset(
+    {"driving", "recovering", "spraying", "refilling", "advancing", "braking"}
+)
+
+
+def save_progress(*, session: Session, mission_id: int, progress: dict[str, Any]) -> None:
+    """Where the rover's pilot says the mission is (its phase, part, item, a stop's
+    seconds left): what a restarted server takes it up from. An ended mission keeps
+    what its end stored."""
+    mission = session.get(Mission, mission_id)
+    if mission is None or mission.state in ENDED:
+        return
+    mission.phase, mission.progress = str(progress["phase"]), dict(progress)
+    if mission.phase in RUNNING_PHASES and mission.state == UPLOADED:
+        mission.state, mission.started_at = RUNNING, mission.started_at or utcnow()
+
+
+def record_after_end(*, session: Session, mission_id: int, moved_m: float, held: bool) -> None:
+    """A rover that moved after its mission ended: on the cruise, so the record says so."""
+    mission = session.get(Mission, mission_id)
+    cruise = session.get(Cruise, mission.cruise_id) if mission and mission.cruise_id else None
+    if cruise is None:
+        return
+    cruise.extra = {**cruise.extra, "after_end": {"moved_m": moved_m, "held": held}}
 
 
 def require_state(mission: Mission, *states: str) -> None:
@@ -333,10 +364,17 @@ class Driven:
 
 
 def driven_on_field(
-    track: NDArray[np.float64], grid: FieldGrid, georef: GeoReference, radius: int, pump: float
+    track: NDArray[np.float64],
+    grid: FieldGrid,
+    georef: GeoReference,
+    radius: int,
+    pump: float,
+    clock_rate: float = 1.0,
 ) -> Driven:
-    """Water comes from the pump flow the vehicle reported (full flow ``pump`` L/s); each
-    interval's litres go to the crop cells within ``radius`` of where the rover was."""
+    """Water comes from the pump flow the vehicle reported (full flow ``pump`` L/s, for
+    the vehicle's seconds: ``clock_rate`` of them in each of ours, more than one for a
+    simulator on a fast clock); each interval's litres go to the crop cells within
+    ``radius`` of where the rover was."""
     rows, cols = grid.shape
     positions = track[np.isnan(track[:, 4])]
     gr, gc = georef.latlon_to_grid(positions[:, 1], positions[:, 2])
@@ -349,6 +387,7 @@ def driven_on_field(
         if k == 0 or (cells[k] != cells[k - 1]).any()
     ]
     dt = np.minimum(np.diff(positions[:, 0], append=positions[-1:, 0]), MAX_SAMPLE_GAP_S)
+    dt = dt * clock_rate
     delivered = positions[:, 3] * pump * dt if len(positions) else np.zeros(0)
     spraying = inside & (positions[:, 3] > 0.02) if len(positions) else inside
     sprayed = irrigated_mask(grid.shape, cells[spraying], radius) & grid.traversable
@@ -371,6 +410,15 @@ def driven_on_field(
     )
 
 
+def end_undriven(*, session: Session, mission_id: int, status: str, reason: str | None) -> None:
+    """A mission that ended before it was started (stopped while uploaded): no cruise."""
+    mission = session.get(Mission, mission_id)
+    if mission is None or mission.state in ENDED:
+        return
+    mission.state = mission.phase = status
+    mission.reason, mission.ended_at = reason, utcnow()
+
+
 def store_cruise(
     *, session: Session, settings: Settings, mission_id: int, status: str, reason: str | None
 ) -> Cruise | None:
@@ -385,12 +433,14 @@ def store_cruise(
     grid, georef = fields.grid_of(field), fields.georef_of(field)
     params = plan.params if plan else {}
     track = track_of(session=session, mission_id=mission_id)
+    rate = float((mission.progress or {}).get("rate") or 1.0)
     driven = driven_on_field(
         track,
         grid,
         georef,
         radius=int(params.get("spray_radius", 1)),
         pump=float(params.get("pump_l_per_s", settings.pump_l_per_s)),
+        clock_rate=rate,
     )
     started = datetime.fromtimestamp(track[0, 0], UTC) if len(track) else utcnow()
     ended = datetime.fromtimestamp(track[-1, 0], UTC) if len(track) else utcnow()
@@ -410,7 +460,8 @@ def store_cruise(
             "mission_id": mission.id,
             "track_points": len(driven.positions),
             "metres": round(metres_driven(driven.positions), 2),
-            "seconds": round(float(track[-1, 0] - track[0, 0]), 1) if len(track) else 0.0,
+            "seconds": round(float(track[-1, 0] - track[0, 0]) * rate, 1) if len(track) else 0.0,
+            "clock_rate": rate,
             "incursion_m": round(driven.incursion_m, 3),
             "off_field_m": round(driven.off_field_m, 3),
             "forecast": mission.forecast,
@@ -425,7 +476,7 @@ def store_cruise(
     session.add(cruise)
     session.flush()
     cruise.readings_taken = _store_readings(session, field.id, cruise.id, track, georef, grid.shape)
-    mission.state = status
+    mission.state = mission.phase = status
     mission.reason = reason
     mission.ended_at = utcnow()
     mission.cruise_id = cruise.id

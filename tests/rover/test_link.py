@@ -1,4 +1,5 @@
-"""The rover link (its own thread and loop) against the simulator over UDP loopback."""
+"""The rover control and its link (their own thread and loop) against the simulator over
+UDP loopback."""
 
 from __future__ import annotations
 
@@ -7,11 +8,13 @@ import math
 import os
 import signal
 import time
+from typing import Any
 
 import pytest
 
 from app.errors import Conflict
-from app.rover.link import LinkHooks, RoverLink
+from app.rover.control import ControlHooks, RoverControl
+from app.rover.pilot import PilotLimits
 from app.rover.protocol import FRAME_GLOBAL_RELATIVE_ALT_INT, NAV_WAYPOINT, MissionItemSpec
 from app.rover.state import ActiveMission, Sample
 from tests.rovers import sim_rover
@@ -48,21 +51,28 @@ def grid_mission(n: int) -> list[MissionItemSpec]:
 
 
 class Store:
-    """The link's hooks, keeping what it would write to the database."""
+    """The control's hooks, keeping what it would write to the database."""
 
     def __init__(self) -> None:
         self.samples: dict[int, list[Sample]] = {}
         self.ended: list[tuple[int, str, str | None]] = []
+        self.progress: dict[int, list[dict[str, Any]]] = {}
 
-    def hooks(self) -> LinkHooks:
-        return LinkHooks(
+    def hooks(self) -> ControlHooks:
+        return ControlHooks(
             save_samples=lambda m, rows: self.samples.setdefault(m, []).extend(rows),
-            finish=lambda m, status, reason: self.ended.append((m, status, reason)),
+            save_progress=lambda m, p: self.progress.setdefault(m, []).append(p),
+            finish=lambda m, status, reason, _driven: self.ended.append((m, status, reason)),
         )
 
 
-def linked(port: int, store: Store, **kw: float) -> RoverLink:
-    link = RoverLink(f"udpin://127.0.0.1:{port}", store.hooks(), connect_timeout_s=15, **kw)
+def linked(port: int, store: Store, lost_timeout_s: float = 30.0) -> RoverControl:
+    link = RoverControl(
+        f"udpin://127.0.0.1:{port}",
+        store.hooks(),
+        limits=PilotLimits(lost_timeout_s=lost_timeout_s),
+        connect_timeout_s=15,
+    )
     link.start()
     wait_for(lambda: link.snapshot()["lat"] is not None, 15, "the rover's position")
     return link

@@ -447,42 +447,50 @@ def test_a_rover_that_stands_still_mid_mission_ends_it_interrupted(tmp_path: Pat
         assert cruise["status"] == "interrupted" and cruise["extra"]["metres"] > 0
 
 
-def timed_start(
-    api: httpx.Client, plan: dict[str, Any]
-) -> tuple[dict[str, Any], httpx.Response, float]:
-    """Round 1 of ``plan`` uploaded to the linked rover and started: the mission, the
-    start's answer and the seconds it took."""
+def started(api: httpx.Client, plan: dict[str, Any]) -> tuple[dict[str, Any], httpx.Response]:
+    """Round 1 of ``plan`` uploaded to the linked rover and started: the mission and the
+    start's answer."""
     wait_for(lambda: connected(api), 20, "the rover link")
     mission = api.post(f"/api/plans/{plan['id']}/rounds/1/mission").json()
-    began = time.monotonic()
-    start = api.post(f"/api/missions/{mission['id']}/start")
-    return mission, start, time.monotonic() - began
+    return mission, api.post(f"/api/missions/{mission['id']}/start")
+
+
+def armings(record: Path) -> list[int]:
+    """From the simulator's record: for each time it was armed, the arm requests it had
+    denied by then (in all)."""
+    out, armed = [], False
+    for row in (json.loads(line) for line in record.read_text().splitlines() if line):
+        if row["armed"] and not armed:
+            out.append(row["denials"])
+        armed = row["armed"]
+    return out
 
 
 def test_the_next_part_asks_again_while_the_vehicle_denies_arming_for_a_moment(
     stack: dict[str, Any],
 ) -> None:
     """A rover disarmed during a stop (it crept) is armed for the next part; while PX4
-    denies that arming for a moment the link asks again, as at the start, and the mission
-    completes. Denied five times, a second apart, at every arming: more than the four
-    tries an upload of the next part gets."""
+    denies that arming for a moment the pilot asks again, as at the start, and the
+    mission completes. Denied five times, a second apart, at every arming: more than
+    the four tries an upload of the next part gets (with four, the part failed
+    "interrupted": tried)."""
     api: httpx.Client = stack["api"]
     _, plan = planned_round(api)
-    seen = len(stack["server"].log.read_text())
-    args = rover_args(stack["data"], "--hold-creep", "1.0", "--deny-arming", "5")
+    record = stack["data"] / "record-next-part-denied.jsonl"
+    args = rover_args(
+        stack["data"], "--hold-creep", "1.0", "--deny-arming", "5", "--record", str(record)
+    )
     with sim_rover(*args, speedup=4, port=stack["port"]):
-        mission, start, took = timed_start(api, plan)
+        mission, start = started(api, plan)
         assert start.status_code == 200, start.text
-        assert took > 4.0  # the start's own arming was denied five times first
         assert mission["part_count"] > 1
         done = wait_for(lambda: ended(api, mission["id"]), 180, "the mission to end")
     assert done["state"] == "complete", done
-    log = stack["server"].log.read_text()[seen:]
-    disarms = log.count("disarming it until the next part")
-    assert disarms >= 1
-    # Five denials asked again at the start and five at each arming after a disarm
-    # (with four tries, a second apart, the part failed "interrupted": tried).
-    assert log.count("arming denied") >= 5 * (1 + disarms)
+    arms = armings(record)
+    # Armed at the start after five denials, then again after each disarm at a creeping
+    # stop, each time after five more.
+    assert len(arms) >= 2, arms
+    assert all(denied >= 5 * k for k, denied in enumerate(arms, start=1)), arms
 
 
 def test_a_start_asks_again_while_the_vehicle_denies_arming_for_a_moment(
@@ -492,33 +500,43 @@ def test_a_start_asks_again_while_the_vehicle_denies_arming_for_a_moment(
     CI campaign was refused so): the start asks again and the mission runs."""
     api: httpx.Client = stack["api"]
     _, plan = planned_round(api)
-    args = rover_args(stack["data"], "--deny-arming", "2")
+    record = stack["data"] / "record-start-denied.jsonl"
+    args = rover_args(stack["data"], "--deny-arming", "2", "--record", str(record))
     with sim_rover(*args, speedup=4, port=stack["port"]):
-        mission, start, took = timed_start(api, plan)
+        mission, start = started(api, plan)
         assert start.status_code == 200, start.text
         assert start.json()["state"] == "running"
-        assert took > 1.5  # denied twice, a second apart, before it armed
         wait_for(lambda: api.get("/api/rover").json()["armed"], 10, "the rover armed")
+        assert armings(record)[0] >= 2  # armed once it had denied twice
         assert api.post(f"/api/missions/{mission['id']}/stop").status_code == 200
 
 
 def test_a_lasting_arming_denial_fails_the_start_in_the_vehicles_words(tmp_path: Path) -> None:
     """Denied for longer than FIELDANT_ROVER_ARM_WAIT_S: a 409 in PX4's words, and the
     mission stays uploaded, to be started again."""
+    record = tmp_path / "record.jsonl"
     with own_server(tmp_path, FIELDANT_ROVER_ARM_WAIT_S="2") as (server, port):
         with (
             server.client() as api,
-            sim_rover(*rover_args(tmp_path, "--deny-arming", "100"), speedup=4, port=port),
+            sim_rover(
+                *rover_args(tmp_path, "--deny-arming", "100", "--record", str(record)),
+                speedup=4,
+                port=port,
+            ),
         ):
-            mission, start, took = timed_start(api, planned_round(api)[1])
+            mission, start = started(api, planned_round(api)[1])
             assert start.status_code == 409, start.text
             detail = start.json()["detail"]
             assert detail.startswith("the rover refused to start: COMMAND_DENIED"), detail
             # The simulator's words end at STATUSTEXT's 50 characters (PX4 sends more in chunks).
             assert "(Arming denied: Resolve system health failures" in detail, detail
-            assert 2.0 <= took < 8.0  # asked for the two seconds allowed, then gave up
             assert api.get(f"/api/missions/{mission['id']}").json()["state"] == "uploaded"
             assert api.get("/api/rover").json()["armed"] is False
+            time.sleep(1.0)  # any asking still under way would show now
+    rows = [json.loads(line) for line in record.read_text().splitlines() if line]
+    # Asked about once a second for the two seconds allowed (MAVSDK may send a request
+    # twice), then no more; never armed.
+    assert 2 <= rows[-1]["denials"] <= 6 and not any(r["armed"] for r in rows)
 
 
 def test_a_rover_parked_at_the_target_is_driven_to_the_next_start(

@@ -236,7 +236,7 @@ def test_px4_refusals_are_reported_in_its_own_words(sitl: dict[str, Any]) -> Non
     import math
 
     from app.errors import Conflict
-    from app.rover.link import LinkHooks, RoverLink
+    from app.rover.control import ControlHooks, RoverControl
     from app.rover.protocol import (
         FRAME_GLOBAL_RELATIVE_ALT_INT,
         NAV_TAKEOFF,
@@ -246,9 +246,11 @@ def test_px4_refusals_are_reported_in_its_own_words(sitl: dict[str, Any]) -> Non
 
     sitl["server"].stop()  # one ground station at a time on the API link
     vehicle: Px4 = sitl["px4"]
-    link = RoverLink(
+    link = RoverControl(
         f"udpin://127.0.0.1:{vehicle.api_port}",
-        LinkHooks(save_samples=lambda *_: None, finish=lambda *_: None),
+        ControlHooks(
+            save_samples=lambda *_: None, save_progress=lambda *_: None, finish=lambda *_: None
+        ),
         connect_timeout_s=30,
     )
     link.start()

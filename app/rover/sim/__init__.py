@@ -90,6 +90,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         help="LAT,LON,CELL_SIZE,ROTATION of --truth-map (default: home, 1 m, 0)",
     )
     parser.add_argument("--truth-seed", type=int, default=0)
+    parser.add_argument(
+        "--record",
+        help="append the vehicle's truth (clock, position, speed, pump, armed, mode, "
+        "missions stored, arm requests denied) to this file as JSON lines, every tick",
+    )
     args = parser.parse_args(argv)
     lat, lon = (float(x) for x in args.home.split(","))
     truth: Truth = default_truth
@@ -116,6 +121,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         truth=truth,
         sensor=not args.no_sensor,
         heading_deg=args.heading,
+        record=args.record,
     )
     signal.signal(signal.SIGTERM, lambda *_: rover.stop_event.set())
     try:

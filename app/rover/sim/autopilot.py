@@ -79,7 +79,12 @@ class SimRover:
         truth: Truth = default_truth,
         sensor: bool = True,
         heading_deg: float = 0.0,
+        record: str | None = None,
     ) -> None:
+        """``record``: a file the vehicle's truth is appended to as JSON lines at every
+        tick (its clock, position, speed, pump, armed, mode, missions stored, arm requests
+        denied): what a
+        flow meter and a surveyor beside the rover would note, for tests."""
         self.url, self.home, self.speedup = url, home, speedup
         self.faults = faults or Faults()
         self.truth, self.sensor = truth, sensor
@@ -101,6 +106,11 @@ class SimRover:
         )
         self.armed = False
         self.battery = 100.0
+        self.clock_s = 0.0  # the simulator's own clock (its SYSTEM_TIME), `speedup` x ours
+        self.mode = "HOLD"
+        self.uploads = 0  # missions stored (a test's witness that nothing more reached it)
+        self.denials = 0  # arm requests refused (`Faults.deny_arming`)
+        self._record = open(record, "a", buffering=1) if record else None  # noqa: SIM115
         self._upload: list[dict[str, Any]] | None = None
         self._upload_count = 0
         self._published = 0
@@ -319,6 +329,7 @@ class SimRover:
             self._request(src, len(self._upload))
             return
         self.ex.load(self._upload)
+        self.uploads += 1
         self._upload = None
         self._allow_modes()
         self._ack(src, 0)
@@ -333,6 +344,7 @@ class SimRover:
     def _set_mode_hold(self) -> None:
         from mavsdk.plugins.action_server.action_server import FlightMode
 
+        self.mode = "HOLD"
         self.action.set_flight_mode_internal(FlightMode.HOLD)
 
     def _mission_state(self) -> int:
@@ -368,10 +380,11 @@ class SimRover:
                 self._say("Switching to Mission is currently not available", critical=True)
                 return
             self._say("Executing Mission")
+            self.mode = "MISSION"
             self.action.set_flight_mode_internal(FlightMode.MISSION)
         elif mode == FlightMode.HOLD:
             self.ex.hold()
-            self.action.set_flight_mode_internal(FlightMode.HOLD)
+            self._set_mode_hold()
         self._report_current()
 
     def _on_events(self, events: list[tuple[str, int]]) -> None:
@@ -440,6 +453,12 @@ class SimRover:
                 value=float(self.truth(float(lat), float(lon))),
             )
         if slow:
+            # Its own clock, as PX4 sends it (1 Hz): the ground station times stops by it.
+            self._send(
+                "SYSTEM_TIME",
+                time_unix_usec=int(time.time() * 1e6),
+                time_boot_ms=int(self.clock_s * 1000) % 2**32,
+            )
             home = Position(
                 latitude_deg=self.home[0],
                 longitude_deg=self.home[1],
@@ -485,6 +504,7 @@ class SimRover:
             if not allowed:  # MAVSDK's action_server denied it (not armable)
                 self._say(ARMING_DENIED, critical=True)
                 self._denials_left -= 1
+                self.denials += 1
                 self._set_armable()
                 return
             if armed == self.armed:
@@ -518,15 +538,35 @@ class SimRover:
             next_tick = now + tick_s
             sim_dt = (now - last) * self.speedup
             last = now
+            self.clock_s += sim_dt
             steps = max(1, math.ceil(sim_dt / SUBSTEP_S))
             for _ in range(steps):
                 self._on_events(self.ex.step(sim_dt / steps, self.armed))
             if self.ex.running:
                 self.battery = max(self.battery - 0.002 * sim_dt, 0.0)
+            if self._record is not None:
+                self._write_record()
             slow = now - last_slow >= 1.0
             if slow:
                 last_slow = now
             self._publish(slow)
+
+    def _write_record(self) -> None:
+        assert self._record is not None
+        s, pump = self.ex.state, self.ex.pump
+        line = {
+            "t": round(self.clock_s, 3),
+            "wall": round(time.time(), 3),
+            "north": round(s.north, 3),
+            "east": round(s.east, 3),
+            "speed": round(s.speed, 3),
+            "pump": 0.0 if not self.armed or pump is None else round((pump + 1) / 2, 3),
+            "armed": self.armed,
+            "mode": self.mode,
+            "uploads": self.uploads,
+            "denials": self.denials,
+        }
+        self._record.write(json.dumps(line) + "\n")
 
 
 def _spec(item: dict[str, Any]) -> p.MissionItemSpec:
