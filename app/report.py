@@ -40,6 +40,7 @@ def drive_to_dict(
                 "flow": round(float(route.flow[k]), 3),
                 "hold": round(float(route.hold[k]), 2),
                 "hold_flow": round(float(route.hold_flow[k]), 3),
+                "refill_s": round(float(route.refill[k]), 2),
                 "kind": KINDS[int(route.kind[k])],
             }
             for k in range(len(pts))

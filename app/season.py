@@ -68,7 +68,7 @@ class SimulatedRover:
             track, self.field, self.georef, radius=self.params.spray_radius, pump=pump
         )
         cells = np.array(driven.path, dtype=np.int64).reshape(-1, 2)
-        refills = sum(stop.refill for stop in mission.stops)
+        refills = sum(stop.refill for stop in mission.stops)  # one stop per refill trip
         return DrivenCruise(driven.per_cell, cells, metres_driven(driven.positions), refills)
 
 

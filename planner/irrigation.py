@@ -270,6 +270,18 @@ def irrigation_plan(
         here = int(path[k, 0] * cols + path[k, 1])
         left = float(need[k])
         while left > tank + 1e-12 and routes is not None and math.isfinite(routes[0][here]):
+            if routes[1][here] < 0:
+                # A refill point itself: top the tank up on arriving, then spray the cell
+                # from it (once: spraying, refilling and spraying again on one spot is
+                # one stop of two kinds, which a mission cannot hold).
+                if out_action and out_action[-1] == REFILL and out_cells[-1] == here:
+                    break
+                out_cells.append(here)
+                out_litres.append(0.0)
+                out_action.append(REFILL)
+                tank = p.tank_litres
+                refills += 1
+                continue
             # Spray what the tank holds, then detour to water and back.
             out_cells.append(here)
             out_litres.append(tank)
@@ -278,8 +290,6 @@ def irrigation_plan(
             way = [here]
             while routes[1][way[-1]] >= 0:
                 way.append(int(routes[1][way[-1]]))
-            if len(way) == 1:  # already beside water: refill in place
-                way.append(here)
             out_cells += way[1:]
             out_litres += [0.0] * (len(way) - 1)
             out_action += [DETOUR] * (len(way) - 2) + [REFILL]

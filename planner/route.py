@@ -69,8 +69,9 @@ class Route:
 
     ``points`` are ``(k, 2)`` cell-centre coordinates; ``flow[k]`` is the pump's share of
     full flow on the leg into point ``k``; ``hold[k]`` seconds the rover stands at point
-    ``k`` with the pump at ``hold_flow[k]`` (the pump is off on turn manoeuvres: a stop on
-    one sprays their share standing); ``kind[k]`` one of `KINDS`; ``track`` the
+    ``k`` with the pump at ``hold_flow[k]``, the first ``refill[k]`` of them refilling with
+    the pump off (the pump is off on turn manoeuvres: a stop on one sprays their share
+    standing); ``kind[k]`` one of `KINDS`; ``track`` the
     model's drive of the route (holds included) and ``incursion`` the deepest point of it
     inside non-drivable ground, in metres (0 when the track keeps to drivable ground).
     ``end_room`` is the clearance at the route's last point (`clearance_at`, the field's
@@ -83,6 +84,7 @@ class Route:
     flow: NDArray[np.float64]
     hold: NDArray[np.float64]
     hold_flow: NDArray[np.float64]
+    refill: NDArray[np.float64]
     kind: NDArray[np.int64]
     track: Track
     track_cells: NDArray[np.float64]
@@ -104,9 +106,15 @@ class Route:
         return self.track.seconds
 
     def pump_flow(self) -> NDArray[np.float64]:
-        """The pump's share of full flow at every sample of ``track``."""
-        target = self.track.target
-        return np.where(self.track.held, self.hold_flow[target], self.flow[target])
+        """The pump's share of full flow at every sample of ``track`` (off for the
+        first ``refill`` seconds of a hold)."""
+        target, held, t = self.track.target, self.track.held, self.track.t
+        # Seconds since each hold began: a hold is a run of held samples at one target.
+        begins = held & ~np.concatenate([[False], held[:-1] & (target[1:] == target[:-1])])
+        start = np.maximum.accumulate(np.where(begins, np.arange(len(t)), 0))
+        since = t - t[start]
+        standing = np.where(since < self.refill[target] - 1e-9, 0.0, self.hold_flow[target])
+        return np.where(held, standing, self.flow[target])
 
     def litres(self, pump_l_per_s: float) -> float:
         """Water the pump delivers over the predicted drive."""
@@ -145,6 +153,13 @@ class _Vertex:
     hold: float
     hold_flow: float
     kind: int
+    #: the first seconds of ``hold`` are a refill (pump off), the rest sprayed at
+    #: ``hold_flow``: a refill point that is itself a cell to water
+    refill: float = 0.0
+
+    @property
+    def spray_s(self) -> float:
+        return self.hold - self.refill if self.hold_flow > 0 else 0.0
 
 
 def _vertices(plan: IrrigationPlan, params: RouteParams, cell: float) -> list[_Vertex]:
@@ -154,16 +169,28 @@ def _vertices(plan: IrrigationPlan, params: RouteParams, cell: float) -> list[_V
     out: list[_Vertex] = []
     for k in range(len(metres)):
         hold = float(plan.dwell[k])
-        hold_flow = 0.0 if plan.action[k] == REFILL else 1.0
+        refill = plan.action[k] == REFILL
+        hold_flow = 0.0 if refill else 1.0
         if out and np.allclose(out[-1].at, metres[k]):  # the same cell again: add the stop
             prev = out[-1]
             if hold > 0:
+                # A refill point's own water comes after its refill (`irrigation_plan`).
+                if refill:
+                    prev.refill += hold
+                else:
+                    prev.hold_flow = hold_flow
                 prev.hold += hold
-                prev.hold_flow = hold_flow if prev.hold == hold else max(prev.hold_flow, hold_flow)
                 prev.kind = STOP
             continue
         out.append(
-            _Vertex(metres[k], float(flow[k]), hold, hold_flow, STOP if hold > 0 else WAYPOINT)
+            _Vertex(
+                metres[k],
+                float(flow[k]),
+                hold,
+                hold_flow,
+                STOP if hold > 0 else WAYPOINT,
+                hold if refill else 0.0,
+            )
         )
     return out
 
@@ -219,7 +246,7 @@ def _spaced_stops(vs: list[_Vertex], rp: RouteParams) -> list[_Vertex]:
     for k, vx in enumerate(vs):
         if vx.kind != STOP:
             continue
-        if vx.hold_flow == 0.0:  # a refill: runs end there, and the rover sets off again
+        if vx.refill > 0:  # a refill: runs end there, and the rover sets off again
             close(run)
             run, anchor = [], float(pos[k])
             continue
@@ -230,7 +257,7 @@ def _spaced_stops(vs: list[_Vertex], rp: RouteParams) -> list[_Vertex]:
     close(run)
     out = []
     for k, vx in enumerate(vs):
-        if vx.kind == STOP and vx.hold_flow > 0:
+        if vx.kind == STOP and vx.refill == 0:
             if k in kept:
                 vx = _Vertex(vx.at, vx.flow, hold[k], vx.hold_flow, STOP)
             else:
@@ -249,7 +276,7 @@ def _stops_off_corners(vs: list[_Vertex], rp: RouteParams, cell: float) -> list[
         turn = _turn(out[-1].at, vx.at, vs[k + 1].at) if k < len(vs) - 1 else 0.0
         if vx.kind == STOP and rp.corner_turn < turn <= rp.sharp_turn and leg > back + 0.3:
             at = vx.at + (out[-1].at - vx.at) / leg * back
-            out.append(_Vertex(at, vx.flow, vx.hold, vx.hold_flow, STOP))
+            out.append(_Vertex(at, vx.flow, vx.hold, vx.hold_flow, STOP, vx.refill))
             out.append(_Vertex(vx.at, vx.flow, 0.0, 0.0, WAYPOINT))
         else:
             out.append(vx)
@@ -434,22 +461,25 @@ def plan_route(
     owed = [0.0]
 
     def drop(vx: _Vertex) -> None:
-        if vx.kind == STOP and vx.hold_flow > 0:
-            owed[0] += vx.hold
+        if vx.kind == STOP:
+            owed[0] += vx.spray_s
 
     def emit(vx: _Vertex) -> None:
         if vx.kind == STOP and vx.hold_flow > 0 and owed[0] > 0:
-            vx = _Vertex(vx.at, vx.flow, vx.hold + owed[0], vx.hold_flow, STOP)
+            vx = _Vertex(vx.at, vx.flow, vx.hold + owed[0], vx.hold_flow, STOP, vx.refill)
             owed[0] = 0.0
         if out and np.allclose(out[-1].at, vx.at, atol=1e-6):
             if vx.hold > 0:
                 out[-1].hold += vx.hold
-                out[-1].hold_flow, out[-1].kind = vx.hold_flow, STOP
+                out[-1].refill += vx.refill
+                out[-1].kind = STOP
+                if vx.spray_s > 0 or out[-1].spray_s == 0:
+                    out[-1].hold_flow = vx.hold_flow
             return
         out.append(vx)
 
     def refill(vx: _Vertex) -> bool:
-        return vx.kind == STOP and vx.hold_flow == 0.0
+        return vx.kind == STOP and vx.refill > 0
 
     def behind(at: NDArray[np.float64], wide: bool, over_stops: bool) -> NDArray[np.float64]:
         """The route walked back from ``at``: its straight leg, or (``wide``) up to the
@@ -497,7 +527,7 @@ def plan_route(
         # The straight legs first, then wider; last, past spray stops (this one too when
         # it is a spray stop: its water is lost).
         tries = [(False, through, over_stops), (True, through, over_stops)]
-        if through and vx.hold_flow > 0:
+        if through and vx.refill == 0:
             tries.append((True, False, True))
         elif not over_stops:
             tries.append((True, through, True))
@@ -540,12 +570,17 @@ def plan_route(
             drop(out.pop())
         # The pump is off while turning: a stop on the turn sprays, standing, what the
         # replaced legs would have sprayed on the move.
-        extra = replaced / v.speed if vx.hold_flow > 0 else 0.0
+        extra = replaced / v.speed if vx.spray_s > 0 else 0.0
         if not through:
             drop(vx)  # a spray stop passed by
+        stopped = False
         for i, p in enumerate(points):
-            if through and np.allclose(p, vx.at, atol=1e-6):
-                emit(_Vertex(p, 0.0, vx.hold + extra, vx.hold_flow, STOP))
+            # A curve that sets off from the stop itself loops back through it: the
+            # rover stops there once, on arriving (twice made two refills of one trip,
+            # 13 cm apart once `_aim_stops` moved each along its own leg).
+            if through and not stopped and np.allclose(p, vx.at, atol=1e-6):
+                emit(_Vertex(p, 0.0, vx.hold + extra, vx.hold_flow, STOP, vx.refill))
+                stopped = True
             else:
                 # The leg into the curve's start keeps the flow of the leg it lies on.
                 emit(_Vertex(p, flow if i == 0 else 0.0, 0.0, 0.0, MANOEUVRE))
@@ -581,7 +616,7 @@ def plan_route(
         k += 1
     if owed[0] > 0:  # the rest at the end of the route
         last = out[-1]
-        out[-1] = _Vertex(last.at, last.flow, last.hold + owed[0], 1.0, STOP)
+        out[-1] = _Vertex(last.at, last.flow, last.hold + owed[0], 1.0, STOP, last.refill)
     pts = np.array([vx.at for vx in out])
     hold = np.array([vx.hold for vx in out])
     pts = _aim_stops(pts, hold, v)
@@ -602,6 +637,7 @@ def plan_route(
         flow=np.array([vx.flow for vx in out]),
         hold=hold,
         hold_flow=np.array([vx.hold_flow for vx in out]),
+        refill=np.array([vx.refill for vx in out]),
         kind=np.array([vx.kind for vx in out], dtype=np.int64),
         track=track,
         track_cells=track_cells,

@@ -62,14 +62,36 @@ class MissionSettings:
 
 @dataclass(frozen=True)
 class Stop:
-    """After part ``part`` of the mission the rover stands ``seconds`` (pump as it left it)."""
+    """After part ``part`` of the mission the rover stands ``seconds`` (pump as the part
+    left it). A ``refill`` stop begins with ``refill_s`` seconds of refilling, pump off
+    (all of it when ``spray_value`` is None); a refill point that is itself a cell to
+    water then sprays the rest with the pump at ``spray_value`` (the actuator's)."""
 
     part: int
     seconds: float
     refill: bool
+    refill_s: float = 0.0
+    spray_value: float | None = None
+
+    @property
+    def segments(self) -> list[tuple[str, float, float | None]]:
+        """What the rover does standing, in order: (refill or spray, seconds, the pump's
+        actuator value to set first, None: as the part left it)."""
+        if not self.refill:
+            return [("spray", self.seconds, None)]
+        refill = self.refill_s or self.seconds  # stops stored before refill_s: all refill
+        if self.spray_value is None or refill >= self.seconds:
+            return [("refill", self.seconds, None)]
+        return [("refill", refill, None), ("spray", self.seconds - refill, self.spray_value)]
 
     def as_dict(self) -> dict[str, Any]:
-        return {"part": self.part, "seconds": self.seconds, "refill": self.refill}
+        return {
+            "part": self.part,
+            "seconds": self.seconds,
+            "refill": self.refill,
+            "refill_s": self.refill_s,
+            "spray_value": self.spray_value,
+        }
 
 
 @dataclass(frozen=True)
@@ -259,8 +281,16 @@ def mission_of_route(
                 f"vehicle's capacity of {settings.capacity}"
             )
         if route.hold[end] > 0:
+            hold, refill = float(route.hold[end]), float(route.refill[end])
+            sprays = route.hold_flow[end] > 0 and refill < hold
             stops.append(
-                Stop(len(parts), round(float(route.hold[end]), 2), bool(route.hold_flow[end] == 0))
+                Stop(
+                    len(parts),
+                    round(hold, 2),
+                    refill > 0,
+                    round(refill, 2),
+                    settings.pump_value(float(route.hold_flow[end])) if refill and sprays else None,
+                )
             )
         parts.append(part)
         begin = end
@@ -303,7 +333,9 @@ def _part(
                 0.0,
             )
         )
-    held = float(route.hold[end]) > 0
+    # Standing, the pump as the stop begins: off for a refill (a refill point's own
+    # water follows it: the ground station switches the pump on then, `Stop.segments`).
+    held = float(route.hold[end]) > 0 and float(route.refill[end]) == 0
     standing = settings.pump_value(float(route.hold_flow[end])) if held else off
     do(DO_SET_ACTUATOR, (standing, NAN, NAN, NAN))
     items = [

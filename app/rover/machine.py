@@ -40,6 +40,7 @@ class Event(StrEnum):
     OFF_ROUTE = "off_route"  # the guard held the rover to send it back onto its part
     SPRAY_STOP = "spray_stop"  # a part ended at a spray stop
     REFILL_STOP = "refill_stop"  # a part ended at a refill stop
+    REFILLED = "refilled"  # a refill point's refill is done: its own water follows
     PART_END = "part_end"  # a part ended with no stop, another follows
     ROUTE_END = "route_end"  # the last part (and its stop) is done
     STOP_OVER = "stop_over"  # a stop's seconds are over, another part follows
@@ -78,6 +79,7 @@ TRANSITIONS: dict[tuple[Phase, Event], Phase | str] = {
     (P.SPRAYING, E.ROUTE_END): P.BRAKING,
     **{(P.SPRAYING, e): p for e, p in _ENDINGS.items()},
     (P.REFILLING, E.STOP_OVER): P.ADVANCING,
+    (P.REFILLING, E.REFILLED): P.SPRAYING,
     (P.REFILLING, E.ROUTE_END): P.BRAKING,
     **{(P.REFILLING, e): p for e, p in _ENDINGS.items()},
     (P.ADVANCING, E.DRIVING): P.DRIVING,

@@ -483,25 +483,26 @@ class MissionPilot:
     async def _at_stop(
         self, stop: Stop, last: bool, closing_pump: float | None, left: float | None
     ) -> None:
-        """Wait out a stop, counted on the vehicle's clock, with the rover held still."""
+        """Wait out a stop, counted on the vehicle's clock, with the rover held still: its
+        segments in order (a refill point's refill, then its own water), ``left`` seconds
+        of it when it is taken up after a restart."""
         if closing_pump is not None:
             await self.link.hold()
             await self.link.set_pump(closing_pump)
-        kind = "refill" if stop.refill else "spray"
         watch = _HoldWatch(self.link.position)
         self.stop_left = stop.seconds if left is None else max(left, 0.0)
         self._save()
-        last_tick = saved = time.monotonic()
-        while self.stop_left > 0:
-            self.link.set(holding=kind, hold_left_s=round(self.stop_left, 1))
-            await asyncio.sleep(min(self.stop_left / self.link.clock_rate(), 0.1))
-            now = time.monotonic()
-            self.stop_left -= (now - last_tick) * self.link.clock_rate()
-            last_tick = now
-            await self._keep_still(watch)
-            if now - saved > 1.0:
-                saved = now
-                self._save()
+        done = stop.seconds - self.stop_left  # seconds of it already stood
+        for k, (kind, seconds, pump) in enumerate(stop.segments):
+            if done >= seconds:
+                done -= seconds
+                continue
+            if k:  # from the refill to the spraying
+                self._fire(E.REFILLED)
+            if pump is not None:
+                await self.link.set_pump(pump)
+            await self._stand(kind, seconds - done, watch)
+            done = 0.0
         self.stop_left = None
         self.link.set(holding=None, hold_left_s=None)
         if last:
@@ -510,6 +511,23 @@ class MissionPilot:
             return
         self._fire(E.STOP_OVER)
         await self._next_part(disarmed=watch.disarmed)
+
+    async def _stand(self, kind: str, seconds: float, watch: _HoldWatch) -> None:
+        """``seconds`` of the vehicle's clock standing still (`_keep_still`), the stop's
+        seconds left counted down and stored every second."""
+        end = (self.stop_left or 0.0) - seconds
+        last_tick = saved = time.monotonic()
+        while (self.stop_left or 0.0) > end:
+            self.link.set(holding=kind, hold_left_s=round(self.stop_left or 0.0, 1))
+            rate = self.link.clock_rate()
+            await asyncio.sleep(min(((self.stop_left or 0.0) - end) / rate, 0.1))
+            now = time.monotonic()
+            self.stop_left = (self.stop_left or 0.0) - (now - last_tick) * rate
+            last_tick = now
+            await self._keep_still(watch)
+            if now - saved > 1.0:
+                saved = now
+                self._save()
 
     async def _next_part(self, *, disarmed: bool, closing_pump: float | None = None) -> None:
         """Upload the next part from where the rover stands, arm it if it was disarmed,

@@ -44,11 +44,15 @@ class Forecast(Read):
 
 
 class MissionStop(Read):
-    """After part ``part`` the rover stands ``seconds`` (at the pond when ``refill``)."""
+    """After part ``part`` the rover stands ``seconds`` (at the pond when ``refill``: the
+    first ``refill_s`` of them refilling, pump off, then spraying at ``spray_value`` when
+    the refill point is itself a cell to water)."""
 
     part: int
     seconds: float
     refill: bool
+    refill_s: float = 0.0
+    spray_value: float | None = None
 
 
 class MissionRead(Read):

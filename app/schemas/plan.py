@@ -128,6 +128,9 @@ class DriveWaypoint(Read):
     flow: float = Field(description="pump flow from here on, 0..1")
     hold: float = Field(description="seconds the rover stands here")
     hold_flow: float = Field(description="pump flow while it stands")
+    refill_s: float = Field(
+        default=0.0, description="seconds of the hold spent refilling first, pump off"
+    )
     kind: str
 
 

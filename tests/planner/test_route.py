@@ -161,3 +161,27 @@ def test_the_bundled_farm_is_drivable_with_default_settings() -> None:
         assert 0.97 * planned < r.route.litres(0.2) < 1.02 * planned
         stops = r.route.points[(r.route.kind == STOP) & (r.route.hold_flow > 0)]
         assert len(stops) < 25  # a part every few metres, not every cell
+
+
+@pytest.mark.parametrize("tank", [5.0, 8.0])
+def test_one_refill_stop_per_refill_trip(tank: float) -> None:
+    """Each refill trip stops once at the water: a reversal whose curve sets off from
+    the refill point loops back through it, and stopping there again made a second 60 s
+    refill 13 cm from the first (a plan of 2 refill trips drove 4 refill stops). A
+    refill point that is itself a cell to water refills first, then sprays, in one stop
+    (spraying, refilling and spraying again there had become one stop that sprayed
+    through its refill)."""
+    from tests.data import FARM, FARM_START, FARM_TARGET
+
+    field = parse_text("\n".join(FARM))
+    _, path = planner.shortest_path(field, FARM_START, FARM_TARGET)
+    drought = np.where(field.crop, 0.9, 0.0)
+    plan = irrigation_plan(field, path, drought, IrrigationParams(tank_litres=tank))
+    assert plan.refills >= 2
+    route = plan_route(field, plan)
+    refills = np.flatnonzero((route.kind == STOP) & (route.refill > 0))
+    assert len(refills) == plan.refills
+    assert route.refill.sum() == pytest.approx(plan.refills * 60.0)
+    assert (route.refill <= route.hold).all()
+    # The pump is off while the rover refills: the forecast's litres are the plan's.
+    assert route.litres(0.2) == pytest.approx(plan.total_litres, rel=0.1)

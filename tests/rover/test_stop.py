@@ -236,3 +236,78 @@ def test_the_rover_stop_works_with_no_mission_at_all(stack: dict[str, Any]) -> N
         assert api.get(f"/api/missions/{mission['id']}").json()["state"] == "stopped"
         again = api.post("/api/rover/stop")
         assert again.status_code == 200 and again.json()["armed"] is False
+
+
+def pump_seconds_at_stop(rows: list[dict[str, Any]], since: float) -> float:
+    """Seconds (the simulator's clock) the rover stood with the pump on at the first stop
+    it made after wall time ``since``: from the pump's start there to the rover moving on."""
+    after = [r for r in rows if r["wall"] >= since]
+    standing = next(k for k, r in enumerate(after) if r["speed"] < 0.05 and r["pump"] > 0.5)
+    total = 0.0
+    for a, b in zip(after[standing:], after[standing + 1 :], strict=False):
+        if a["speed"] > 0.2:
+            break
+        if a["pump"] > 0.5:
+            total += b["t"] - a["t"]
+    return total
+
+
+def test_a_server_killed_during_a_spray_stop_resumes_it_without_watering_twice(
+    tmp_path: Path,
+) -> None:
+    """kill -9 of the server in the middle of a spray stop: the vehicle holds, pump on,
+    while no server runs; the restarted one counts down what was left, so the pump's time
+    at that stop is the planned time (it once counted the whole stop again)."""
+    record = tmp_path / "record.jsonl"
+    port = free_udp_port()
+    (tmp_path / "farm.txt").write_text("\n".join(FARM) + "\n")
+    server = Server(
+        tmp_path,
+        free_port(),
+        FIELDANT_ROVER_URL=f"udpin://127.0.0.1:{port}",
+        **{**ENV, **STOP_SETTINGS},
+    )
+    server.start()
+    try:
+        with (
+            sim_rover(*rover_args(tmp_path, "--record", str(record)), speedup=1, port=port),
+            server.client() as api,
+        ):
+            field = api.post(
+                "/api/fields", json={"name": "plot", "grid": FARM, "lat": LAT0, "lon": LON0}
+            ).json()
+            plan = api.post(
+                f"/api/fields/{field['id']}/plans",
+                json={"start": list(START), "target": list(TARGET), "seed": 1},
+            ).json()
+            wait_for(
+                lambda: api.get(f"/api/jobs/{plan['job']['id']}").json()["state"] == "done",
+                60,
+                "the plan",
+            )
+            wait_for(lambda: connected(api), 20, "the rover link")
+            mission = upload_round(api, plan["id"])
+            began = time.time()
+            assert api.post(f"/api/missions/{mission['id']}/start").status_code == 200
+            state = wait_for(lambda: phase(api, "spraying"), 60, "the first spray stop")
+            stop = next(s for s in mission["stops"] if s["part"] == state["part"] - 1)
+            assert stop["seconds"] > 12 and not stop["refill"]
+            wait_for(
+                lambda: (api.get("/api/rover").json()["hold_left_s"] or 0) < stop["seconds"] / 2,
+                stop["seconds"],
+                "half the stop",
+            )
+            server.kill()
+            time.sleep(3.0)  # the vehicle holds, pump on, with no server
+            server.start()
+            wait_for(
+                lambda: (s := api.get("/api/rover").json())["part"] and s["part"] > state["part"],
+                60,
+                "the next part after the stop",
+            )
+            assert api.get(f"/api/missions/{mission['id']}").json()["state"] == "running"
+            assert api.post(f"/api/missions/{mission['id']}/stop").status_code == 200
+    finally:
+        server.stop()
+    pumped = pump_seconds_at_stop(record_of(record), since=began)
+    assert pumped == pytest.approx(stop["seconds"], rel=0.10), (pumped, stop["seconds"])

@@ -82,6 +82,8 @@ def drive_mission(
         run(4 * metres / vehicle.speed + 60.0, until_finished=True)
         if not ex.finished:
             break
-        if k in stops:
-            run(stops[k].seconds, until_finished=False)
+        for _kind, seconds, pump in stops[k].segments if k in stops else []:
+            if pump is not None:
+                ex.pump = pump
+            run(seconds, until_finished=False)
     return np.array(rows, dtype=np.float64).reshape(-1, 5)

@@ -106,7 +106,7 @@ function driveLayer(drive) {
   return {
     track: drive.track.map(([lat, lon]) => gridOf(locator, lat, lon)),
     refills: drive.waypoints
-      .filter((w) => w.kind === "stop" && w.hold > 0 && w.hold_flow === 0)
+      .filter((w) => w.kind === "stop" && w.hold > 0 && (w.refill_s > 0 || w.hold_flow === 0))
       .map((w) => ({ row: w.row + 0.5, col: w.col + 0.5 })),
   };
 }
