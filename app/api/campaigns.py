@@ -60,6 +60,19 @@ def cancel_campaign(session: SessionDep, campaign_id: int) -> Campaign:
     return campaigns.cancel(session=session, campaign_id=campaign_id)
 
 
+@router.post(
+    "/campaigns/{campaign_id}/stop",
+    response_model=CampaignRead,
+    dependencies=[WriteAccess],
+    responses=errors(409, 503),
+)
+async def stop_campaign(request: Request, campaign_id: int) -> Campaign:
+    """Stop the campaign now, in whatever step: its planning cancelled, its mission
+    stopped (braked in HOLD, pump off, disarmed); it ends "stopped", saying where."""
+    stopped: Campaign = await request.app.state.campaigns.stop(campaign_id)
+    return stopped
+
+
 @router.get(
     "/campaigns/{campaign_id}/events",
     response_class=StreamingResponse,

@@ -8,14 +8,15 @@ from sqlalchemy.orm import Mapped, mapped_column
 
 from app.db import Base, UTCDateTime, utcnow
 
-RUNNING, COMPLETE, FAILED, CANCELLED, INTERRUPTED = (
+RUNNING, COMPLETE, FAILED, CANCELLED, INTERRUPTED, STOPPED = (
     "running",
     "complete",
     "failed",
     "cancelled",
     "interrupted",
+    "stopped",
 )
-FINAL = (COMPLETE, FAILED, CANCELLED, INTERRUPTED)
+FINAL = (COMPLETE, FAILED, CANCELLED, INTERRUPTED, STOPPED)
 
 
 class Campaign(Base):

@@ -59,12 +59,13 @@ class CampaignState(StrEnum):
     failed = "failed"
     cancelled = "cancelled"
     interrupted = "interrupted"
+    stopped = "stopped"
 
 
 class CampaignRead(Read):
     """Where a campaign is: ``done`` cruises recorded of ``cruises``; ``step`` of the
     current one (planning, uploading, starting, driving); ``error`` says which step of
-    which cruise failed and why."""
+    which cruise failed, or was stopped, and why."""
 
     id: int
     field_id: int

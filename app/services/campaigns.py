@@ -10,6 +10,7 @@ driving, is taken up by the rover link as any mission is).
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import logging
 from typing import Any
 
@@ -22,15 +23,16 @@ from app.db import get_or_404, session_scope, utcnow
 from app.errors import AppError, Conflict, RoverUnavailable
 from app.jobs import JobBackend
 from app.models import Campaign, Field, Job, Mission
-from app.models.campaign import CANCELLED, COMPLETE, FAILED, FINAL, INTERRUPTED, RUNNING
+from app.models.campaign import CANCELLED, COMPLETE, FAILED, FINAL, INTERRUPTED, RUNNING, STOPPED
 from app.models.job import DONE
 from app.models.job import FINAL as JOB_FINAL
 from app.models.mission import COMPLETE as MISSION_COMPLETE
-from app.models.mission import ENDED
+from app.models.mission import ENDED, RUNNING as MISSION_RUNNING, STOPPED as MISSION_STOPPED
+from app.models.mission import UPLOADED as MISSION_UPLOADED
 from app.rover.control import RoverControl
 from app.schemas.campaign import CampaignCreate
 from app.schemas.plan import PlanCreate
-from app.services import driving, fields, history, plans
+from app.services import driving, fields, history, jobs, plans
 from app.work import CpuPool
 from planner import Cell, PlannerError, PlanParams, choose_target
 
@@ -91,6 +93,10 @@ class _Stop(Exception):
     pass
 
 
+class _Stopped(Exception):
+    """The campaign's mission was stopped: the campaign ends stopped, saying so."""
+
+
 class CampaignRunner:
     """Runs each campaign as a task in the server's loop; see the module docstring."""
 
@@ -110,6 +116,7 @@ class CampaignRunner:
             cpu,
         )
         self._tasks: dict[int, asyncio.Task[None]] = {}
+        self._stopping: dict[int, str] = {}  # campaigns being stopped, and why
         self._loop: asyncio.AbstractEventLoop | None = None
 
     def start(self) -> None:
@@ -165,7 +172,11 @@ class CampaignRunner:
             await self._update(campaign_id, state=COMPLETE, step=None)
         except _Stop:
             await self._update(campaign_id, state=CANCELLED, step=None)
+        except _Stopped as stopped:
+            await self._update(campaign_id, state=STOPPED, error=str(stopped))
         except asyncio.CancelledError:
+            if campaign_id in self._stopping:  # `stop` says how it ended
+                raise
             await self._update(
                 campaign_id, state=INTERRUPTED, error="the server stopped during the campaign"
             )
@@ -224,11 +235,67 @@ class CampaignRunner:
         await driving.start(factory=self.factory, link=self.link, mission_id=mission.id)
         await self._update(c.id, step="driving")
         ended = await self._until(lambda s: _ended_mission(s, mission.id))
+        if ended.state == MISSION_STOPPED:
+            c = await self._update(c.id)
+            raise _Stopped(
+                f"cruise {k + 1} of {c.cruises}: mission {mission.id} was stopped "
+                f"({ended.reason or 'no reason given'})"
+            )
         if ended.state != MISSION_COMPLETE:
             raise RoverUnavailable(
                 f"mission {mission.id} ended {ended.state}: {ended.reason or 'no reason given'}"
             )
         await self._update(c.id, done=k + 1, step=None)
+
+    async def stop(self, campaign_id: int) -> Campaign:
+        """Stop the campaign now, whatever its step: its task cancelled, its planning job
+        cancelled, its mission stopped as any Stop stops one (absolute); it ends
+        "stopped", saying at which cruise and step."""
+
+        def read() -> Campaign:
+            with self.factory() as s:
+                c = get(session=s, campaign_id=campaign_id)
+                s.expunge(c)
+                return c
+
+        c = await in_thread(read)
+        if c.state in FINAL:
+            raise Conflict(f"campaign {campaign_id} has ended ({c.state})")
+        reason = (
+            f"stopped by the operator during cruise {c.done + 1} of {c.cruises} "
+            f"({c.step or 'between cruises'})"
+        )
+        self._stopping[campaign_id] = reason
+        try:
+            task = self._tasks.get(campaign_id)
+            if task is not None:
+                task.cancel()
+                with contextlib.suppress(asyncio.CancelledError, Exception):
+                    await task
+            c = await in_thread(read)
+            if c.mission_ids:
+                await self._stop_mission(c.mission_ids[-1])
+            if c.plan_ids:
+                await in_thread(self._cancel_job, c.plan_ids[-1])
+            return await self._update(campaign_id, state=STOPPED, step=None, error=reason)
+        finally:
+            self._stopping.pop(campaign_id, None)
+
+    async def _stop_mission(self, mission_id: int) -> None:
+        def state() -> str:
+            with self.factory() as s:
+                return str(s.get(Mission, mission_id).state)  # type: ignore[union-attr]
+
+        if await in_thread(state) in (MISSION_UPLOADED, MISSION_RUNNING):
+            await driving.stop(
+                factory=self.factory, settings=self.settings, link=self.link, mission_id=mission_id
+            )
+
+    def _cancel_job(self, plan_id: int) -> None:
+        with session_scope(self.factory) as s:
+            job = s.scalars(select(Job).where(Job.plan_id == plan_id)).first()
+            if job is not None and job.state not in JOB_FINAL:
+                jobs.cancel(session=s, job_id=job.id)
 
     def _chosen_ends(self, field_id: int) -> tuple[Cell, Cell]:
         """Start where the rover stands; target inside the crop the field needs most."""

@@ -5,6 +5,7 @@ killed server silently."""
 from __future__ import annotations
 
 import json
+import time
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
@@ -169,3 +170,46 @@ def test_a_campaign_of_a_killed_server_is_marked_interrupted_at_the_next_start(
             after = api.get(f"/api/campaigns/{campaign['id']}").json()
     assert after["state"] == "interrupted"
     assert after["error"].startswith("the server stopped during cruise 1 of 2 (driving)")
+
+
+@pytest.mark.parametrize("how", ["campaign", "mission"])
+def test_stop_during_a_campaign_ends_it_stopped_with_the_reason(
+    served: tuple[Server, int], tmp_path: Path, how: str
+) -> None:
+    """Stop while a campaign's cruise is being driven: the campaign's own Stop, or the
+    mission's. The rover is stopped as any Stop stops it, the campaign ends "stopped"
+    (not "failed ... no reason given"), saying which cruise, and drives no more."""
+    server, port = served
+    record = tmp_path / "record.jsonl"
+    with (
+        server.client() as api,
+        sim_rover(*rover_args(tmp_path, "--record", str(record)), speedup=4, port=port),
+    ):
+        wait_for(lambda: connected(api), 20, "the rover link")
+        field = a_field(api)
+        made = api.post(f"/api/fields/{field['id']}/campaigns", json={**REQUEST, "cruises": 3})
+        assert made.status_code == 202, made.text
+        campaign = made.json()
+        wait_for(
+            lambda: api.get("/api/rover").json()["phase"] in ("driving", "spraying"),
+            60,
+            "the first cruise on the move",
+        )
+        if how == "campaign":
+            stopped = api.post(f"/api/campaigns/{campaign['id']}/stop")
+            assert stopped.status_code == 200, stopped.text
+            done = stopped.json()
+        else:
+            mission = api.get(f"/api/campaigns/{campaign['id']}").json()["mission_ids"][-1]
+            assert api.post(f"/api/missions/{mission}/stop").status_code == 200
+            done = wait_for(lambda: ended(api, campaign["id"]), 20, "the campaign to end")
+        assert done["state"] == "stopped", done
+        assert "cruise 1 of 3" in done["error"] and "stop" in done["error"]
+        assert done["done"] == 0 and len(done["mission_ids"]) == 1
+        missions = api.get(f"/api/fields/{field['id']}/missions").json()["items"]
+        assert [m["state"] for m in missions] == ["stopped"]
+        uploads = json.loads(record.read_text().splitlines()[-1])["uploads"]
+        assert api.post(f"/api/campaigns/{campaign['id']}/stop").status_code == 409
+        time.sleep(5.0)  # a campaign still going would upload its next cruise in this time
+    rows = [json.loads(line) for line in record.read_text().splitlines()]
+    assert rows[-1]["uploads"] == uploads and not rows[-1]["armed"]

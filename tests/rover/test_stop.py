@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 import threading
 import time
 from collections.abc import Iterator
@@ -311,3 +312,33 @@ def test_a_server_killed_during_a_spray_stop_resumes_it_without_watering_twice(
         server.stop()
     pumped = pump_seconds_at_stop(record_of(record), since=began)
     assert pumped == pytest.approx(stop["seconds"], rel=0.10), (pumped, stop["seconds"])
+
+
+def test_a_vehicle_lost_at_a_stop_ends_the_mission_after_the_lost_timeout(
+    stack: dict[str, Any],
+) -> None:
+    """The simulator killed while the rover stands at a spray stop: the next part waits
+    for the vehicle (its upload failing meanwhile does not count), and the mission ends
+    interrupted for the loss after FIELDANT_ROVER_LOST_TIMEOUT_S (it once ended 15 s in,
+    "part 2 failed: the vehicle refused the mission: BUSY")."""
+    api: httpx.Client = stack["api"]
+    with sim_rover(*rover_args(stack["data"]), speedup=4, port=stack["port"]) as (_, sim):
+        wait_for(lambda: connected(api), 20, "the rover link")
+        mission = upload_round(api, stack["plan"])
+        assert api.post(f"/api/missions/{mission['id']}/start").status_code == 200
+        wait_for(lambda: phase(api, "spraying"), 60, "a spray stop")
+        sim.kill()
+        sim.wait(10)
+        done = wait_for(
+            lambda: (
+                (m := api.get(f"/api/missions/{mission['id']}").json())["state"]
+                not in ("uploaded", "running")
+                and m
+            ),
+            60,
+            "the mission to end",
+        )
+    assert done["state"] == "interrupted", done
+    lost = re.fullmatch(r"no message from the rover for (\d+) s", done["reason"])
+    assert lost is not None and int(lost.group(1)) >= 6, done["reason"]
+    assert done["cruise_id"] is not None
