@@ -69,7 +69,7 @@ def cancel_campaign(session: SessionDep, campaign_id: int) -> Campaign:
 async def stop_campaign(request: Request, campaign_id: int) -> Campaign:
     """Stop the campaign now, in whatever step: its planning cancelled, its mission
     stopped (braked in HOLD, pump off, disarmed); it ends "stopped", saying where."""
-    stopped: Campaign = await request.app.state.campaigns.stop(campaign_id)
+    stopped: Campaign = await request.app.state.campaigns.stop_campaign(campaign_id)
     return stopped
 
 

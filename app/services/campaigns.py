@@ -27,7 +27,9 @@ from app.models.campaign import CANCELLED, COMPLETE, FAILED, FINAL, INTERRUPTED,
 from app.models.job import DONE
 from app.models.job import FINAL as JOB_FINAL
 from app.models.mission import COMPLETE as MISSION_COMPLETE
-from app.models.mission import ENDED, RUNNING as MISSION_RUNNING, STOPPED as MISSION_STOPPED
+from app.models.mission import ENDED
+from app.models.mission import RUNNING as MISSION_RUNNING
+from app.models.mission import STOPPED as MISSION_STOPPED
 from app.models.mission import UPLOADED as MISSION_UPLOADED
 from app.rover.control import RoverControl
 from app.schemas.campaign import CampaignCreate
@@ -116,7 +118,7 @@ class CampaignRunner:
             cpu,
         )
         self._tasks: dict[int, asyncio.Task[None]] = {}
-        self._stopping: dict[int, str] = {}  # campaigns being stopped, and why
+        self._stopping: dict[int, str] = {}  # campaigns being stopped, and why (`stop_campaign`)
         self._loop: asyncio.AbstractEventLoop | None = None
 
     def start(self) -> None:
@@ -175,7 +177,7 @@ class CampaignRunner:
         except _Stopped as stopped:
             await self._update(campaign_id, state=STOPPED, error=str(stopped))
         except asyncio.CancelledError:
-            if campaign_id in self._stopping:  # `stop` says how it ended
+            if campaign_id in self._stopping:  # `stop_campaign` says how it ended
                 raise
             await self._update(
                 campaign_id, state=INTERRUPTED, error="the server stopped during the campaign"
@@ -247,7 +249,7 @@ class CampaignRunner:
             )
         await self._update(c.id, done=k + 1, step=None)
 
-    async def stop(self, campaign_id: int) -> Campaign:
+    async def stop_campaign(self, campaign_id: int) -> Campaign:
         """Stop the campaign now, whatever its step: its task cancelled, its planning job
         cancelled, its mission stopped as any Stop stops one (absolute); it ends
         "stopped", saying at which cruise and step."""
