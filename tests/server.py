@@ -79,12 +79,18 @@ class Server:
         self.proc.wait(timeout=10)
 
     def stop(self) -> None:
+        """SIGTERM, as a service manager stops it; the lifespan's shutdown must succeed
+        (uvicorn exits with the signal either way, so its log says whether it did)."""
         if self.proc is not None and self.proc.poll() is None:
             self.proc.terminate()
             try:
                 self.proc.wait(timeout=15)
             except subprocess.TimeoutExpired:
                 self.proc.kill()
+                raise AssertionError("the server did not shut down within 15 s") from None
+            text = self.log.read_text(errors="replace")
+            if "Application shutdown failed" in text:
+                raise AssertionError(f"the server's shutdown failed: {text[-2000:]}")
 
     def client(self) -> httpx.Client:
         token = (self.data_dir / "api-token").read_text().strip()
