@@ -38,7 +38,13 @@ from mavsdk.asyncio.plugins.telemetry import TelemetryAsync
 from mavsdk.plugins.action import ActionError, ActionResult
 from mavsdk.plugins.mavlink_direct import MavlinkDirectError
 from mavsdk.plugins.mission_raw import MissionItem, MissionRawError
-from tenacity import AsyncRetrying, retry_if_exception, stop_after_delay, wait_fixed
+from tenacity import (
+    AsyncRetrying,
+    retry_if_exception,
+    stop_after_attempt,
+    stop_after_delay,
+    wait_fixed,
+)
 
 from app.errors import Conflict, RoverUnavailable
 from app.rover.protocol import MISSION_RESULTS, MissionItemSpec, checksum, first_difference
@@ -145,10 +151,14 @@ def _denied(exc: BaseException) -> bool:
     return isinstance(exc, ActionError) and exc.result == ActionResult.COMMAND_DENIED
 
 
-def _not_yet_int(exc: BaseException) -> bool:
-    # MAVSDK learns that the vehicle speaks MISSION_INT from its AUTOPILOT_VERSION, a
-    # moment after it first appears.
-    return isinstance(exc, MissionRawError) and exc.result.name == "INT_MESSAGES_NOT_SUPPORTED"
+def _upload_again(exc: BaseException) -> bool:
+    """An upload worth sending again: MAVSDK learns that the vehicle speaks MISSION_INT
+    from its AUTOPILOT_VERSION a moment after it first appears; a transfer that timed out
+    (a lossy link, or a vehicle that has just come back: a test's first upload to a
+    restarted simulator timed out once) is tried again: for up to 5 s in all."""
+    if not isinstance(exc, MissionRawError):
+        return False
+    return exc.result.name in ("INT_MESSAGES_NOT_SUPPORTED", "TIMEOUT", "BUSY")
 
 
 class RoverLink:
@@ -666,9 +676,9 @@ class RoverLink:
             began = time.monotonic()
             try:
                 async for attempt in AsyncRetrying(
-                    retry=retry_if_exception(_not_yet_int),
+                    retry=retry_if_exception(_upload_again),
                     wait=wait_fixed(0.1),
-                    stop=stop_after_delay(5.0),
+                    stop=stop_after_delay(5.0) | stop_after_attempt(50),
                     reraise=True,
                 ):
                     with attempt:
