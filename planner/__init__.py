@@ -42,6 +42,7 @@ from planner.cruise import (
 )
 from planner.errors import (
     CellError,
+    CrampedStartError,
     MapFormatError,
     NoPathError,
     ParameterError,
@@ -90,6 +91,7 @@ __all__ = [
     "Algorithm",
     "Cell",
     "CellError",
+    "CrampedStartError",
     "ColonyParams",
     "Convergence",
     "DroughtEstimate",

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 __all__ = [
     "CellError",
+    "CrampedStartError",
     "MapFormatError",
     "NoPathError",
     "ParameterError",
@@ -44,6 +45,11 @@ class TurnError(NoPathError):
     def __init__(self, message: str, cell: tuple[int, int]) -> None:
         super().__init__(message)
         self.cell = cell
+
+
+class CrampedStartError(NoPathError):
+    """The rover faces away from its route where it stands, with no room to turn onto it
+    driving forwards: backing out first may make the room (`app.rover.control`)."""
 
 
 class SearchError(PlannerError):

@@ -35,7 +35,7 @@ from numpy.typing import NDArray
 
 from planner.clearance import clearance_at
 from planner.dubins import Curve, words
-from planner.errors import NoPathError, TurnError
+from planner.errors import CrampedStartError, NoPathError, TurnError
 from planner.grid import FieldGrid
 from planner.irrigation import REFILL, IrrigationPlan, irrigated_mask
 from planner.vehicle import Track, Vehicle, drive
@@ -437,14 +437,19 @@ def plan_route(
     vehicle: Vehicle | None = None,
     heading: float | None = None,
     params: RouteParams | None = None,
+    start_at: tuple[float, float] | None = None,
 ) -> Route:
     """The drivable route of ``plan`` (see the module docstring).
 
     ``heading`` is the rover's bearing in the grid frame at the start (radians); without
-    it the rover is assumed to face along the first leg.
+    it the rover is assumed to face along the first leg. ``start_at`` is where the rover
+    stands (cell-centre coordinates) when that is away from the plan's first cell (it
+    backed out of a corner, say): the route sets off from there instead, pump off.
 
     Raises
     ------
+    CrampedStartError
+        If the rover faces away from the route with no room to turn onto it.
     NoPathError
         If a turn the route needs has no clear curve (the cell is named).
     """
@@ -452,6 +457,13 @@ def plan_route(
     rp = params or RouteParams()
     cell = field.cell_size
     vs = _stops_off_corners(_needed(_spaced_stops(_vertices(plan, rp, cell), rp)), rp, cell)
+    if start_at is not None:
+        # The route sets off from where the rover stands instead of the plan's first
+        # cell (which it backed out of: there it had no room to turn), dry: what that
+        # cell was to get standing is not sprayed (the forecast's litres say so).
+        at = _to_metres(np.array([start_at], dtype=np.float64), cell)[0]
+        if float(np.hypot(*(at - vs[0].at))) > 0.05:
+            vs[0] = _Vertex(at, 0.0, 0.0, 0.0, WAYPOINT)
     out: list[_Vertex] = []
 
     def where(at: NDArray[np.float64]) -> str:
@@ -601,11 +613,11 @@ def plan_route(
             try:
                 k = turn_at(0, through=False, facing=heading, over_stops=True)
             except NoPathError:
-                raise NoPathError(
+                raise CrampedStartError(
                     f"the rover faces {math.degrees(heading) % 360:.0f} deg at {where(vs[0].at)} "
                     "but the route leaves towards "
                     f"{math.degrees(_bearing(vs[0].at, vs[1].at)) % 360:.0f} deg, with no room "
-                    "to turn within the field: turn the rover by hand"
+                    "to turn within the field"
                 ) from None
     while k < len(vs):
         vx = vs[k]

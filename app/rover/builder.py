@@ -36,7 +36,15 @@ from app.rover.protocol import (
     NAV_WAYPOINT,
     MissionItemSpec,
 )
-from planner import ACTIONS, FieldGrid, GeoReference, IrrigationPlan, PlannerError, irrigation_plan
+from planner import (
+    ACTIONS,
+    CrampedStartError,
+    FieldGrid,
+    GeoReference,
+    IrrigationPlan,
+    PlannerError,
+    irrigation_plan,
+)
 from planner.route import Route, RouteParams, plan_route
 from planner.vehicle import Vehicle
 
@@ -133,6 +141,11 @@ class MissionError(ValueError):
     """The round cannot become a valid mission; the message says why."""
 
 
+class CrampedStart(MissionError):
+    """The rover faces away from the route with no room to turn onto it where it stands
+    (`planner.CrampedStartError`): backing out may make the room."""
+
+
 def set_off_from(part: list[MissionItemSpec], lat: float, lon: float) -> list[MissionItemSpec]:
     """The part with its first waypoint `LEAD_IN_M` from ``lat, lon`` towards its second.
 
@@ -193,15 +206,22 @@ def build_mission(
     pump_l_per_s: float,
     heading_deg: float | None = None,
     route_params: RouteParams | None = None,
+    start_at: tuple[float, float] | None = None,
 ) -> BuiltMission:
-    """The mission for a stored round result; ``heading_deg`` is the rover's, from north.
+    """The mission for a stored round result; ``heading_deg`` is the rover's, from north,
+    and ``start_at`` its latitude and longitude when it stands away from the round's
+    first cell (the route then sets off from there).
 
     Raises
     ------
+    CrampedStart
+        When the rover has no room to turn onto the route where it stands.
     MissionError
         When the route cannot be driven or the mission would not fit the vehicle.
     """
-    route = _routed(field, georef, irrigation_of(result), vehicle, heading_deg, route_params)
+    route = _routed(
+        field, georef, irrigation_of(result), vehicle, heading_deg, route_params, start_at
+    )
     return mission_of_route(route, georef, settings, speed=vehicle.speed, pump_l_per_s=pump_l_per_s)
 
 
@@ -212,14 +232,24 @@ def _routed(
     vehicle: Vehicle,
     heading_deg: float | None,
     route_params: RouteParams | None,
+    start_at: tuple[float, float] | None = None,
 ) -> Route:
     """The route the vehicle drives for ``water``, from a rover facing ``heading_deg``
-    (degrees from north; the field may be rotated)."""
+    (degrees from north; the field may be rotated) at ``start_at`` (lat, lon; None: on
+    the first cell)."""
     heading = None
     if heading_deg is not None and math.isfinite(heading_deg):
         heading = math.radians(heading_deg - georef.rotation)
+    at = None
+    if start_at is not None:
+        r, c = georef.latlon_to_grid([start_at[0]], [start_at[1]])
+        at = (float(r[0]) - 0.5, float(c[0]) - 0.5)  # cell-centre coordinates
     try:
-        return plan_route(field, water, vehicle=vehicle, heading=heading, params=route_params)
+        return plan_route(
+            field, water, vehicle=vehicle, heading=heading, params=route_params, start_at=at
+        )
+    except CrampedStartError as exc:
+        raise CrampedStart(str(exc)) from None
     except PlannerError as exc:
         raise MissionError(str(exc)) from None
 
@@ -233,17 +263,20 @@ def transit_mission(
     vehicle: Vehicle,
     heading_deg: float | None = None,
     route_params: RouteParams | None = None,
+    start_at: tuple[float, float] | None = None,
 ) -> BuiltMission:
     """The mission that drives ``path`` (cells) with the pump off: the route builder's
-    turns and legs, no spraying, no stops.
+    turns and legs, no spraying, no stops (``start_at`` as for `build_mission`).
 
     Raises
     ------
+    CrampedStart
+        When the rover has no room to turn onto the route where it stands.
     MissionError
         When the route cannot be driven or the mission would not fit the vehicle.
     """
     dry = irrigation_plan(field, path, np.zeros(field.shape), spray_radius=0)
-    route = _routed(field, georef, dry, vehicle, heading_deg, route_params)
+    route = _routed(field, georef, dry, vehicle, heading_deg, route_params, start_at)
     return mission_of_route(route, georef, settings, speed=vehicle.speed, pump_l_per_s=0.0)
 
 

@@ -17,6 +17,7 @@ import asyncio
 import concurrent.futures
 import contextlib
 import logging
+import math
 import time
 from collections.abc import Callable, Coroutine
 from dataclasses import dataclass, replace
@@ -24,8 +25,8 @@ from typing import Any, TypeVar
 
 from mavsdk.plugins.mission_raw import MissionRawError
 
-from app.errors import Conflict
-from app.rover.geo import distance_m
+from app.errors import Conflict, RoverUnavailable
+from app.rover.geo import distance_m, frame_near
 from app.rover.link import PumpWiring, RoverLink, UploadReport
 from app.rover.machine import ACTIVE, Phase
 from app.rover.pilot import MissionPilot, PilotHooks, PilotLimits, brake
@@ -35,6 +36,11 @@ from planner.vehicle import Vehicle
 
 log = logging.getLogger("fieldant.rover")
 T = TypeVar("T")
+# Backing out (`RoverControl.back_out`): the throttle (of full, backwards and then forwards
+# to brake) and how far short of the distance the braking begins (PX4 SITL: at a quarter
+# throttle 0.95-1.1 m/s back, braked with a quarter forward in 0.3-0.4 m).
+BACK_THROTTLE = 0.25
+BACK_BRAKE_M = 0.35
 
 
 @dataclass(frozen=True)
@@ -91,6 +97,7 @@ class RoverControl:
         self.pilot_lost_extra_s = self.limits.lost_timeout_s
         self.pilot: MissionPilot | None = None
         self._watch: _AfterEnd | None = None
+        self._manoeuvre: asyncio.Task[float] | None = None  # a back-out under way
         self._resume = resume
         # The database hooks in one thread, in order: progress, samples, the cruise.
         self._store = concurrent.futures.ThreadPoolExecutor(1, thread_name_prefix="fieldant-store")
@@ -194,15 +201,90 @@ class RoverControl:
         return await self.halt()
 
     async def halt(self) -> str:
-        """Stop whatever the rover does: the mission on it, or, with none, pump off, HOLD,
-        braked and disarmed."""
+        """Stop whatever the rover does: the mission on it, a manoeuvre, or, with none,
+        pump off, HOLD, braked and disarmed."""
         pilot = self.pilot
         if pilot is not None and not pilot.ended and pilot.phase is not Phase.UPLOADED:
             return await pilot.stop()
+        if self._manoeuvre is not None:
+            self._manoeuvre.cancel()
+            with contextlib.suppress(asyncio.CancelledError, Exception):
+                await self._manoeuvre
         await self.link.require_vehicle()
         self._end_watch()
         await self.link.quiet(5.0)
         return await brake(self.link, self.limits)
+
+    # -- backing out ----------------------------------------------------------------
+    async def back_out(self, metres: float) -> float:
+        """Reverse ``metres`` in a straight line (PX4's MANUAL mode: the only one in
+        which its rover drives backwards), brake, HOLD, disarm; the metres backed.
+
+        For a rover with no room to turn where it stands (a cruise that ended by an
+        edge or in a corner): it came in forwards, so the way behind it is the way it
+        came. Measured against PX4 SITL (docs/rover.md): at a quarter throttle back it
+        reverses at about 1 m/s, holds its heading within a few degrees and drifts
+        0.1-0.3 m sideways over 2 m; forward throttle brakes it within 0.4 m, and the
+        next mission arms and drives. A Stop (`halt`) ends it at once."""
+        if self.pilot is not None and self.pilot.phase in ACTIVE:
+            raise Conflict(f"the rover is driving mission {self.pilot.mission.id}: stop it first")
+        if self._manoeuvre is not None:
+            raise Conflict("the rover is already backing out")
+        await self.link.require_vehicle()
+        self._end_watch()
+        task = self._manoeuvre = self.link.loop.create_task(self._backing(metres))
+        try:
+            return await asyncio.shield(task)
+        finally:
+            if task.done():
+                self._manoeuvre = None
+
+    async def _backing(self, metres: float) -> float:
+        start, heading = self.link.position, self.link.get("heading")
+        if start is None or heading is None:
+            raise RoverUnavailable("the rover reports no position or heading: it cannot back out")
+        frame = frame_near(*start)
+        origin = frame.point(*start)
+        h = math.radians(heading)
+
+        def backed() -> float:
+            here = self.link.position
+            if here is None:
+                return 0.0
+            n, e = frame.point(*here)
+            return -((n - origin[0]) * math.cos(h) + (e - origin[1]) * math.sin(h))
+
+        sticks = {"throttle": 0.0}
+
+        async def hold_the_sticks() -> None:  # PX4 wants a stick signal in MANUAL
+            while True:
+                await self.link.sticks(sticks["throttle"], 0.0)
+                await asyncio.sleep(0.05)
+
+        stream = self.link.loop.create_task(hold_the_sticks())
+        self.link.set(manoeuvre=f"backing out {metres:.1f} m")
+        log.info("backing the rover out %.1f m (it faces %.0f deg)", metres, heading)
+        try:
+            await self.link.pump_off()
+            if not await self.link.manual_mode():
+                raise Conflict("the rover would not switch to MANUAL mode to back out")
+            await self.link.arm()
+            deadline = time.monotonic() + metres / 0.3 + 5.0
+            sticks["throttle"] = -BACK_THROTTLE
+            while backed() < metres - BACK_BRAKE_M and time.monotonic() < deadline:
+                await asyncio.sleep(0.05)
+            sticks["throttle"] = BACK_THROTTLE  # brake: forward throttle while it rolls back
+            deadline = time.monotonic() + 3.0
+            while self.link.forward_speed() < -0.08 and time.monotonic() < deadline:
+                await asyncio.sleep(0.05)
+            sticks["throttle"] = 0.0
+            await brake(self.link, self.limits)  # HOLD, still, disarmed (sticks still on)
+        finally:
+            stream.cancel()
+            self.link.set(manoeuvre=None)
+        done = backed()
+        log.info("the rover backed out %.2f m", done)
+        return done
 
     # -- what the link tells --------------------------------------------------------
     def on_position(self, lat: float, lon: float) -> None:

@@ -199,6 +199,7 @@ class RoverLink:
         self._last_ack: int | None = None
         self.current: dict[str, int] = {}  # the vehicle's last MISSION_CURRENT
         self.altitude = 0.0  # metres above sea level, for commands that need one
+        self.velocity = (0.0, 0.0)  # north, east m/s
         self._clock: tuple[float, float] | None = None  # first (our s, vehicle s)
         self._clock_last: tuple[float, float] | None = None
         self._manual: ManualControlAsync | None = None
@@ -390,7 +391,16 @@ class RoverLink:
     async def _watch_velocity(self) -> None:
         async for v in self.telemetry.subscribe_velocity_ned():
             if math.isfinite(v.north_m_s) and math.isfinite(v.east_m_s):
+                self.velocity = (v.north_m_s, v.east_m_s)
                 self.set(speed=round(math.hypot(v.north_m_s, v.east_m_s), 2))
+
+    def forward_speed(self) -> float:
+        """Ground speed along the heading, m/s (negative: backwards)."""
+        heading = self.get("heading")
+        if heading is None:
+            return 0.0
+        h = math.radians(heading)
+        return self.velocity[0] * math.cos(h) + self.velocity[1] * math.sin(h)
 
     async def _watch_heading(self) -> None:
         async for heading in self.telemetry.subscribe_heading():

@@ -57,6 +57,8 @@ class RoverState:
     time_left_s: float | None = None
     #: metres the rover moved after its last mission ended (watched for a while after)
     moved_after_end_m: float | None = None
+    #: a manoeuvre under way outside a mission (backing out of a corner)
+    manoeuvre: str | None = None
 
     def as_dict(self) -> dict[str, Any]:
         return asdict(self)

@@ -46,6 +46,9 @@ class RoverStateRead(Read):
     moved_after_end_m: float | None = Field(
         description="metres the rover moved after its last mission ended (then held)"
     )
+    manoeuvre: str | None = Field(
+        description="a manoeuvre under way outside a mission, e.g. backing out of a corner"
+    )
 
 
 class RoverHalted(RoverStateRead):

@@ -8,8 +8,9 @@ loop; nothing here imports the web framework.
 
 from __future__ import annotations
 
+from collections.abc import Awaitable, Callable
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, TypeVar
 
 from anyio.to_thread import run_sync as in_thread
 from sqlalchemy.orm import Session, sessionmaker
@@ -20,13 +21,14 @@ from app.errors import Conflict, RoverUnavailable
 from app.models import Mission
 from app.models.mission import RUNNING, UPLOADED
 from app.rover import exports
-from app.rover.builder import BuiltMission
+from app.rover.builder import BuiltMission, CrampedStart
 from app.rover.control import RoverControl
 from app.rover.state import ActiveMission
 from app.services import fields, missions, plans
 from app.work import CpuPool
 
 Factory = sessionmaker[Session]
+T = TypeVar("T")
 
 
 @dataclass(frozen=True)
@@ -66,9 +68,12 @@ async def build(
 
     The routing runs in ``cpu`` (worker processes) when given: see `app.work`."""
     await _round_exists(factory, plan_id, number)
-    return await _build(
-        factory=factory, settings=settings, link=link, plan_id=plan_id, number=number, cpu=cpu
-    )
+    try:
+        return await _build(
+            factory=factory, settings=settings, link=link, plan_id=plan_id, number=number, cpu=cpu
+        )
+    except CrampedStart as exc:
+        raise Conflict(f"{exc}: an upload backs the rover out first, if it has room") from None
 
 
 async def _build(
@@ -79,6 +84,7 @@ async def _build(
     plan_id: int,
     number: int,
     cpu: CpuPool | None,
+    start_at: tuple[float, float] | None = None,
 ) -> tuple[Any, BuiltMission]:
     """`build` once the round is known to exist."""
     state = link.snapshot() if link is not None else {}
@@ -94,9 +100,48 @@ async def _build(
                 vehicle=vehicle,
                 heading_deg=state.get("heading") if state.get("connected") else None,
                 run=cpu.run if cpu is not None else None,
+                start_at=start_at,
             )
 
     return await in_thread(make)
+
+
+async def _unstranded(
+    factory: Factory,
+    settings: Settings,
+    link: RoverControl,
+    field_id: int,
+    build: Callable[[tuple[float, float] | None], Awaitable[T]],
+) -> T:
+    """``build(start_at)`` for the rover where it stands; when it has no room to turn
+    there (`CrampedStart`), it backs out first, as far as needed (the shortest of
+    `missions.BACK_OUT_M` whose way behind it is clear and from whose end the route
+    fits), and the mission sets off from where it then stands. Only with no such room
+    is the operator asked to turn the rover by hand."""
+    try:
+        return await build(None)
+    except CrampedStart as cramped:
+        reason = str(cramped)
+    rover = link.snapshot()
+
+    def room() -> list[tuple[float, tuple[float, float]]]:
+        with factory() as s:
+            return missions.back_out_room(
+                session=s, field_id=field_id, rover=rover, settings=settings
+            )
+
+    for metres, there in await in_thread(room):
+        try:
+            await build(there)  # the route from there fits: back out, route again
+        except CrampedStart:
+            continue
+        await link.call(link.back_out(metres))
+        after = link.snapshot()
+        return await build((after["lat"], after["lon"]))
+    raise Conflict(
+        f"{reason}, nor room to back out (up to {missions.BACK_OUT_M[-1]:g} m clear behind "
+        "it): turn the rover by hand"
+    )
 
 
 async def export(
@@ -135,8 +180,20 @@ async def upload(
 ) -> Sent:
     await _round_exists(factory, plan_id, number)
     link = require_link(link)
-    plan, built = await _build(
-        factory=factory, settings=settings, link=link, plan_id=plan_id, number=number, cpu=cpu
+
+    async def make(start_at: tuple[float, float] | None) -> tuple[Any, BuiltMission]:
+        return await _build(
+            factory=factory,
+            settings=settings,
+            link=link,
+            plan_id=plan_id,
+            number=number,
+            cpu=cpu,
+            start_at=start_at,
+        )
+
+    plan, built = await _unstranded(
+        factory, settings, link, await _field_of(factory, plan_id), make
     )
     rover = link.snapshot()
     missions.check_start(built, rover, settings.max_first_waypoint_m)
@@ -157,23 +214,29 @@ async def transit(
     """Upload a transit: from where the rover stands to cell ``to``, pump off (start it
     as any mission). For a rover parked away from where the next cruise starts."""
     link = require_link(link)
-    rover = link.snapshot()
-    if rover.get("recording"):
+    if link.snapshot().get("recording"):
         raise Conflict("a mission is running: stop it first")
 
-    def make() -> BuiltMission:
-        with factory() as s:
-            return missions.build_transit(
-                session=s,
-                settings=settings,
-                field_id=field_id,
-                rover=rover,
-                to=to,
-                vehicle=link.vehicle,
-                run=cpu.run if cpu is not None else None,
-            )
+    async def make(start_at: tuple[float, float] | None) -> BuiltMission:
+        rover = link.snapshot()
 
-    built = await in_thread(make)
+        def route() -> BuiltMission:
+            with factory() as s:
+                return missions.build_transit(
+                    session=s,
+                    settings=settings,
+                    field_id=field_id,
+                    rover=rover,
+                    to=to,
+                    vehicle=link.vehicle,
+                    run=cpu.run if cpu is not None else None,
+                    start_at=start_at,
+                )
+
+        return await in_thread(route)
+
+    built = await _unstranded(factory, settings, link, field_id, make)
+    rover = link.snapshot()
     built = built.starting_at(rover["lat"], rover["lon"])
     return await _send(factory, link, built, plan=None, number=0, field_id=field_id)
 
@@ -206,6 +269,14 @@ async def _send(
     mission, active = await in_thread(record)
     link.load(active)
     return Sent(mission, built, report.verified)
+
+
+async def _field_of(factory: Factory, plan_id: int) -> int:
+    def read() -> int:
+        with factory() as s:
+            return plans.get(session=s, plan_id=plan_id).field_id
+
+    return await in_thread(read)
 
 
 async def _mission(factory: Factory, mission_id: int, *states: str) -> Mission:

@@ -19,13 +19,14 @@ from app.models import Cruise, Mission, MissionSample, Plan, Reading
 from app.models.mission import ENDED, RUNNING, UPLOADED
 from app.rover.builder import (
     BuiltMission,
+    CrampedStart,
     MissionError,
     MissionSettings,
     Stop,
     build_mission,
     transit_mission,
 )
-from app.rover.geo import distance_m
+from app.rover.geo import distance_m, frame_near
 from app.rover.guard import KeepOut
 from app.rover.protocol import NAV_WAYPOINT, MissionItemSpec, checksum
 from app.rover.state import ActiveMission, Sample
@@ -37,6 +38,8 @@ from planner.clearance import beyond_edge, clearance_at, clearance_map
 from planner.vehicle import Vehicle
 
 ROVER_SENSOR = "rover"
+# Metres a rover with no room to turn where it stands may back out, shortest first.
+BACK_OUT_M = (1.5, 2.5, 3.5)
 # Gaps longer than this in the track (a lost link) deliver no water in the sums.
 MAX_SAMPLE_GAP_S = 1.0
 
@@ -60,10 +63,13 @@ def build_for_round(
     vehicle: Vehicle | None = None,
     heading_deg: float | None = None,
     run: Callable[..., Any] | None = None,
+    start_at: tuple[float, float] | None = None,
 ) -> tuple[Plan, BuiltMission]:
-    """The mission of round ``number``, routed for a rover facing ``heading_deg``.
+    """The mission of round ``number``, routed for a rover facing ``heading_deg`` (at
+    ``start_at``, lat and lon, when it stands away from the round's first cell).
 
     ``run(fn, *args)`` runs the routing (CPU work) elsewhere, e.g. in `app.work.CpuPool`.
+    A rover with no room to turn where it stands is `CrampedStart` (backing out may help).
     """
     plan = plans.get(session=session, plan_id=plan_id)
     result = plans.round_result(plan=plan, number=number)
@@ -89,9 +95,12 @@ def build_for_round(
         pump,
         heading_deg,
         edge_m,
+        start_at,
     )
     try:
         built = (run or _call)(_build, *args)
+    except CrampedStart:
+        raise
     except MissionError as exc:
         raise InvalidInput(f"plan {plan_id} round {number}: {exc}") from None
     return plan, built
@@ -111,6 +120,7 @@ def _build(
     pump: float,
     heading_deg: float | None,
     edge_m: float,
+    start_at: tuple[float, float] | None = None,
 ) -> BuiltMission:
     """`build_mission` from plain data (it runs in a worker process)."""
     from planner import GeoReference, parse_text
@@ -125,6 +135,7 @@ def _build(
         pump_l_per_s=pump,
         heading_deg=heading_deg,
         route_params=RouteParams(edge_m=edge_m),
+        start_at=start_at,
     )
 
 
@@ -137,8 +148,10 @@ def build_transit(
     to: tuple[int, int],
     vehicle: Vehicle | None,
     run: Callable[..., Any] | None = None,
+    start_at: tuple[float, float] | None = None,
 ) -> BuiltMission:
-    """The transit mission from the rover's cell to ``to`` (`app.rover.builder`)."""
+    """The transit mission from the rover's cell to ``to`` (`app.rover.builder`), set
+    off from ``start_at`` (lat, lon) when given."""
     field = fields.get(session=session, field_id=field_id)
     grid, georef = grid_of(field), georef_of(field)
     if rover.get("lat") is None or rover.get("lon") is None:
@@ -159,9 +172,12 @@ def build_transit(
         replace(base, speed=settings.rover_speed_m_s),
         rover.get("heading") if rover.get("connected") else None,
         settings.rover_edge_m,
+        start_at,
     )
     try:
         built: BuiltMission = (run or _call)(_build_transit, *args)
+    except CrampedStart:
+        raise
     except MissionError as exc:
         raise InvalidInput(f"the way from {here} to {target}: {exc}") from None
     return built
@@ -176,6 +192,7 @@ def _build_transit(
     vehicle: Vehicle,
     heading_deg: float | None,
     edge_m: float,
+    start_at: tuple[float, float] | None = None,
 ) -> BuiltMission:
     """`transit_mission` from plain data (it runs in a worker process)."""
     from planner import GeoReference, parse_text
@@ -189,7 +206,31 @@ def _build_transit(
         vehicle=vehicle,
         heading_deg=heading_deg,
         route_params=RouteParams(edge_m=edge_m),
+        start_at=start_at,
     )
+
+
+def back_out_room(
+    *, session: Session, field_id: int, rover: dict[str, Any], settings: Settings
+) -> list[tuple[float, tuple[float, float]]]:
+    """How far the rover could back out where it stands: each of `BACK_OUT_M` whose
+    straight way behind it (and half a metre more) keeps ``rover_keep_out_m`` clear of
+    water and obstacles and within the headland, with the point it would reach."""
+    field = fields.get(session=session, field_id=field_id)
+    keep_out = KeepOut(grid_of(field), georef_of(field), edge_m=settings.rover_edge_m)
+    lat, lon, heading = rover.get("lat"), rover.get("lon"), rover.get("heading")
+    if lat is None or lon is None or heading is None:
+        return []
+    frame = frame_near(lat, lon)
+    n0, e0 = frame.point(lat, lon)
+    back = np.array([-np.cos(np.radians(heading)), -np.sin(np.radians(heading))])
+    room = []
+    for metres in BACK_OUT_M:
+        along = np.arange(0.0, metres + 0.5, 0.1)
+        lats, lons = frame.to_geo(n0 + back[0] * along, e0 + back[1] * along)
+        if keep_out.least_clearance(lats, lons) >= settings.rover_keep_out_m:
+            room.append((metres, frame.geo(n0 + back[0] * metres, e0 + back[1] * metres)))
+    return room
 
 
 def check_start(built: BuiltMission, rover: dict[str, Any], limit_m: float) -> None:

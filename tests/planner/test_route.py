@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import planner
-from planner import IrrigationParams, NoPathError, parse_text
+from planner import IrrigationParams, parse_text
 from planner.clearance import clearance_at, room_to_turn
 from planner.irrigation import irrigation_plan
 from planner.route import MANOEUVRE, STOP, WAYPOINT, plan_route
@@ -105,8 +105,8 @@ def test_a_route_says_whether_its_end_leaves_room_to_turn_round() -> None:
 def test_no_room_to_turn_is_an_error_that_names_the_cell() -> None:
     lane = parse_text("#####\n.....\n#####")
     plan = straight_plan(lane, [(1, c) for c in range(0, 5)])
-    facing_west = r"faces 270 deg at cell \(1, 0\).*turn the rover by hand"
-    with pytest.raises(NoPathError, match=facing_west):
+    facing_west = r"faces 270 deg at cell \(1, 0\).*with no room to turn within the field"
+    with pytest.raises(planner.CrampedStartError, match=facing_west):
         plan_route(lane, plan, heading=-math.pi / 2)
 
 
@@ -119,7 +119,7 @@ def test_headland_beyond_the_edge_lets_a_rover_in_a_corner_turn_round() -> None:
 
     plan = straight_plan(OPEN, [(1, c) for c in range(12, 4, -1)])  # west along row 1
     facing_north_east = math.pi / 4
-    with pytest.raises(NoPathError, match="turn the rover by hand"):
+    with pytest.raises(planner.CrampedStartError, match="no room to turn"):
         plan_route(OPEN, plan, heading=facing_north_east)
     route = plan_route(OPEN, plan, heading=facing_north_east, params=RouteParams(edge_m=1.5))
     assert route.kind[1] == MANOEUVRE and route.track.completed
@@ -185,3 +185,20 @@ def test_one_refill_stop_per_refill_trip(tank: float) -> None:
     assert (route.refill <= route.hold).all()
     # The pump is off while the rover refills: the forecast's litres are the plan's.
     assert route.litres(0.2) == pytest.approx(plan.total_litres, rel=0.1)
+
+
+def test_a_rover_backed_out_of_a_corner_sets_off_from_where_it_stands() -> None:
+    """Parked in the corner facing into it, the rover has no turn onto a route west
+    along row 1; 2.5 m backed out (the way it faces, reversed) it has, and the route
+    sets off from there, dry, in place of the plan's first cell."""
+    plan = straight_plan(OPEN, [(1, c) for c in range(12, 4, -1)], drought=0.0)
+    facing_north_east = math.pi / 4
+    with pytest.raises(planner.CrampedStartError):
+        plan_route(OPEN, plan, heading=facing_north_east)
+    back = 2.5
+    at = (1 + back * math.cos(facing_north_east), 12 - back * math.sin(facing_north_east))
+    route = plan_route(OPEN, plan, heading=facing_north_east, start_at=at)
+    assert route.points[0] == pytest.approx(at)
+    assert route.kind[1] == MANOEUVRE and route.track.completed and route.incursion == 0.0
+    assert route.flow[1 : int(np.flatnonzero(route.kind == WAYPOINT)[1]) + 1].max() == 0.0
+    assert np.allclose(route.points[-1], [1, 5])

@@ -8,6 +8,7 @@ import pytest
 from app.report import round_to_dict
 from app.rover.builder import (
     LEAD_IN_M,
+    CrampedStart,
     MissionError,
     MissionSettings,
     build_mission,
@@ -160,7 +161,7 @@ def test_the_first_waypoint_is_reached_at_once_as_a_straight_on_one(heading: flo
 def test_a_rover_that_cannot_turn_is_told_so() -> None:
     lane = parse_text("#" * 12 + "\n" + "." * 12 + "\n" + "#" * 12)
     result = round_result(lane, (1, 0), (1, 11))
-    with pytest.raises(MissionError, match="turn the rover by hand"):
+    with pytest.raises(CrampedStart, match="no room to turn within the field"):
         build_mission(
             lane,
             GEO,

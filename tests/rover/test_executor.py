@@ -191,3 +191,22 @@ def test_a_missed_stop_is_passed_and_driven_on_from_until_hold() -> None:
     assert ex.start()
     run(ex, 20)
     assert ex.finished and abs(ex.state.north - 20.0) < 0.55  # once: the next stop is taken
+
+
+def test_manual_mode_drives_backwards_on_the_sticks_and_hold_brakes_it() -> None:
+    ex = Executor(Vehicle(), lambda lat, lon: (0.0, 0.0), State(0.0, 0.0, 0.0))
+    ex.manual()
+    ex.sticks = (-0.25, 0.0)  # a quarter throttle back, wheels straight
+    for _ in range(60):  # 3 s
+        ex.step(0.05, armed=True)
+    assert ex.state.north < -1.5 and abs(ex.state.east) < 1e-6 and ex.state.speed < -0.5
+    assert ex.state.heading == 0.0
+    ex.hold()
+    for _ in range(100):
+        ex.step(0.05, armed=True)
+    assert abs(ex.state.speed) < 1e-3  # braked in HOLD
+    ex.manual()
+    ex.sticks = (0.25, 0.0)
+    for _ in range(20):
+        ex.step(0.05, armed=False)  # disarmed: the sticks do nothing
+    assert abs(ex.state.speed) < 1e-3

@@ -242,6 +242,10 @@ class SimRover:
         elif name == "MISSION_CLEAR_ALL":
             self._clear()
             self._ack(src, 0)
+        elif name == "MANUAL_CONTROL":
+            # PX4 reads z 0..1000 as throttle -1..1 and y as steering (MAVSDK's z 0..1).
+            self.ex.sticks = (float(f["z"]) / 500.0 - 1.0, float(f["y"]) / 1000.0)
+            self.ex.sticks_at = self.clock_s
         elif name == "MISSION_SET_CURRENT":
             # PX4 answers in its 1 Hz MISSION_CURRENT stream, not at once (SITL: 0.5 s).
             log.info("MISSION_SET_CURRENT %d (current item %d)", int(f["seq"]), self.ex.current)
@@ -385,6 +389,10 @@ class SimRover:
         elif mode == FlightMode.HOLD:
             self.ex.hold()
             self._set_mode_hold()
+        elif mode == FlightMode.MANUAL:
+            self.ex.manual()
+            self.mode = "MANUAL"
+            self.action.set_flight_mode_internal(FlightMode.MANUAL)
         self._report_current()
 
     def _on_events(self, events: list[tuple[str, int]]) -> None:

@@ -35,6 +35,8 @@ Pure Python over `planner.vehicle` (no MAVLink here), so it is testable on its o
   throttle 0, slowing by 0.2 m/s each second, from a hold point where it ended; past
   NAV_ACC_RAD from it, it drives back in a loop, as PX4's SIH rover did (SITL: 0.5 m
   coasting at 0.6 m/s, then a circle at 1.4 m/s). DO_REPOSITION moves the hold point.
+* MANUAL mode drives on the sticks (MANUAL_CONTROL), backwards too: the only way PX4's
+  rover reverses, which FieldAnt uses to back a rover out of a corner.
 * ``hold_creep`` (a fault, m/s): after a mission ends, the armed rover does not stand
   but creeps on along its heading, as PX4's SIH rover loitering back to its hold point
   did at stops (once 5 m into the orchard's pond, `docs/rover.md`).
@@ -51,6 +53,7 @@ from app.rover import protocol as p
 from planner.vehicle import State, Vehicle, acceptance_radius, step
 
 COAST_DECEL = 0.2  # m/s^2 of a coasting SIH rover, throttle 0
+MANUAL_FULL_SPEED = 4.0  # m/s at full throttle in MANUAL (SITL: a quarter gave ~1 m/s)
 INFEASIBLE = frozenset({p.NAV_TAKEOFF, p.NAV_LAND, p.CONDITION_DELAY})
 POSITION = frozenset({p.NAV_WAYPOINT})
 
@@ -87,6 +90,10 @@ class Executor:
     _missed_stop: bool = False
     stall_after: int = 0
     _carried: float = 0.0
+    #: MANUAL mode: the sticks drive it (throttle -1..1, backwards too; steering -1..1)
+    manual_on: bool = False
+    sticks: tuple[float, float] = (0.0, 0.0)
+    sticks_at: float = -1e9  # the simulator's clock when the sticks last came
 
     @property
     def valid(self) -> bool:
@@ -102,6 +109,7 @@ class Executor:
         """Mission mode: False (and nothing changes) when there is no valid mission."""
         if not self.valid:
             return False
+        self.manual_on = False
         if self.finished or self.current >= len(self.items):
             self.current, self.finished = 0, False
             self._leg_start = self._target = None
@@ -115,7 +123,13 @@ class Executor:
         self.current, self.missing, self._carried = seq, False, 0.0
         return True
 
+    def manual(self) -> None:
+        """MANUAL mode: no mission runs, the sticks drive (`_drive_manually`)."""
+        self.running, self.manual_on = False, True
+        self.sticks = (0.0, 0.0)
+
     def hold(self) -> None:
+        self.manual_on = False
         self.running_away = self.missing = False
         self._carried = 0.0  # loitering, the controller sends the hold point's radius
         self.running = False
@@ -157,6 +171,9 @@ class Executor:
         ("finished", seq)."""
         events: list[tuple[str, int]] = []
         s, v = self.state, self.vehicle
+        if self.manual_on:
+            self._drive_manually(dt, armed)
+            return events
         if self.running and armed:
             self._run_do_items(events)
         active = self.running and armed and self.current < len(self.items)
@@ -232,6 +249,23 @@ class Executor:
             speed = min(speed, math.sqrt(2 * v.decel * dist))
         step(v, s, target=target, leg_start=self._leg_start, target_speed=speed, dt=dt)
         return events
+
+    def _drive_manually(self, dt: float, armed: bool) -> None:
+        """PX4's rover MANUAL mode: the throttle sets a speed, either way, open loop (no
+        brakes: throttle 0 rolls on, slowing as a coasting SIH rover does); steering
+        turns the wheels. A quarter throttle back was about 1 m/s in SITL."""
+        s, v = self.state, self.vehicle
+        throttle, steering = self.sticks if armed else (0.0, 0.0)
+        target = throttle * MANUAL_FULL_SPEED
+        if throttle == 0.0:
+            step_v = COAST_DECEL * dt
+        else:
+            step_v = (v.accel if abs(target) > abs(s.speed) else v.decel) * dt
+        s.speed = min(max(target, s.speed - step_v), s.speed + step_v)
+        rate = s.speed * math.tan(steering * v.max_steer) / v.wheel_base
+        s.heading = (s.heading + rate * dt + math.pi) % (2 * math.pi) - math.pi
+        s.north += s.speed * math.cos(s.heading) * dt
+        s.east += s.speed * math.sin(s.heading) * dt
 
     def _loiter(self, dt: float, armed: bool) -> None:
         """Stand at the hold point, driving back to it if braking carried the rover past."""
