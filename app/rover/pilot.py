@@ -74,6 +74,8 @@ MAX_REJOINS = 3
 MAX_RECOVERIES = 3
 # Metres a held rover may coast from PX4's hold point before the point is moved to it.
 RECENTRE_M = 0.25
+# A braking rover stands still once it has moved less than STILL_M in STILL_FOR_S.
+STILL_M, STILL_FOR_S = 0.1, 1.0
 # Tries of a next part's upload and start (upload failures, a refusal) while the vehicle
 # answers; while it is lost the pilot waits for it, up to the lost timeout.
 PART_TRIES = 4
@@ -94,8 +96,6 @@ class PilotLimits:
     hold_drift_m: float = 1.5
     #: how long braking waits for a standstill before it disarms anyway
     brake_timeout_s: float = 10.0
-    #: ground speed (m/s) under which the rover counts as standing still
-    still_m_s: float = 0.05
 
 
 @dataclass(frozen=True)
@@ -803,7 +803,12 @@ async def brake(link: RoverLink, limits: PilotLimits) -> str:
     """Pump off, HOLD, and wait for a standstill (the hold point following a coasting
     rover) before disarming: a disarmed SIH rover coasts on almost without friction
     (13 m and 41.6 m after two missions that ended at speed). Returns how it was held
-    ("hold", or "clear" when the vehicle would not hold and its mission was cleared)."""
+    ("hold", or "clear" when the vehicle would not hold and its mission was cleared).
+
+    Standing still is told by position, not by the reported speed: in HOLD PX4's rover
+    reports 0.1-0.45 m/s for 10 s and more while it steers to and fro on the spot (SITL,
+    after a mission ended at 1 m/s: 0.1 m of movement in that time, and 0.1 m in the 10 s
+    after the disarm)."""
     if link.lost_at is not None:
         return "hold"
     await link.pump_off()
@@ -816,26 +821,23 @@ async def brake(link: RoverLink, limits: PilotLimits) -> str:
         how = "clear"
     watch = _HoldWatch(link.position)
     deadline = time.monotonic() + limits.brake_timeout_s
-    still_since: float | None = None
+    recent: list[tuple[float, tuple[float, float]]] = []
     while link.lost_at is None:
-        if time.monotonic() > deadline:
+        now, where = time.monotonic(), link.position
+        if now > deadline:
             log.warning(
-                "the rover still moves %.2f m/s after %.0f s of braking: disarming it",
-                link.get("speed") or 0.0,
+                "the rover still moves after %.0f s of braking: disarming it",
                 limits.brake_timeout_s,
             )
             break
-        speed = link.get("speed")
-        if speed is not None and speed <= limits.still_m_s:
-            still_since = still_since or time.monotonic()
-            if time.monotonic() - still_since >= 1.0:
+        if where is not None:
+            recent = [(t, p) for t, p in recent if now - t <= STILL_FOR_S] + [(now, where)]
+            settled = now - recent[0][0] >= STILL_FOR_S - 0.15
+            if settled and max(distance_m(p, where) for _, p in recent) <= STILL_M:
                 break
-        else:
-            still_since = None
-        where = link.position
-        if where is not None and watch.off_hold_m(*where) > RECENTRE_M:
-            watch.held_at = where
-            await link.hold_at(*where)
+            if watch.off_hold_m(*where) > RECENTRE_M:
+                watch.held_at = where
+                await link.hold_at(*where)
         await asyncio.sleep(0.1)
     await link.disarm()
     return how

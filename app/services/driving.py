@@ -17,7 +17,7 @@ from sqlalchemy.orm import Session, sessionmaker
 
 from app.config import Settings
 from app.db import session_scope
-from app.errors import Conflict, RoverUnavailable
+from app.errors import Conflict, InvalidInput, RoverUnavailable
 from app.models import Mission
 from app.models.mission import RUNNING, UPLOADED
 from app.rover import exports
@@ -133,7 +133,7 @@ async def _unstranded(
     for metres, there in await in_thread(room):
         try:
             await build(there)  # the route from there fits: back out, route again
-        except CrampedStart:
+        except (CrampedStart, InvalidInput):  # no turn from there either
             continue
         await link.call(link.back_out(metres))
         after = link.snapshot()
