@@ -32,6 +32,7 @@ from app.models.mission import RUNNING as MISSION_RUNNING
 from app.models.mission import STOPPED as MISSION_STOPPED
 from app.models.mission import UPLOADED as MISSION_UPLOADED
 from app.rover.control import RoverControl
+from app.rover.geo import distance_m
 from app.schemas.campaign import CampaignCreate
 from app.schemas.plan import PlanCreate
 from app.services import driving, fields, history, jobs, plans
@@ -41,6 +42,9 @@ from planner import Cell, PlannerError, PlanParams, choose_target
 log = logging.getLogger("fieldant.campaigns")
 Factory = sessionmaker[Session]
 POLL_S = 0.25
+# Metres from a cruise's start beyond which the campaign drives the rover there first (a
+# transit, pump off): a cruise sets off from its start cell, where the rover stands.
+AWAY_M = 2.0
 
 
 def create(
@@ -223,6 +227,9 @@ class CampaignRunner:
         job = await self._until(lambda s: _final_job(s, job_id))
         if job.state != DONE:
             raise Conflict(f"plan {plan_id} ended {job.state}: {job.error or 'no reason given'}")
+        if await in_thread(self._away_from, c.field_id, tuple(request["start"])):
+            await self._update(c.id, step="driving to the start")
+            await self._drive(c, k, await self._transit(c.field_id, tuple(request["start"])))
         await self._update(c.id, step="uploading")
         sent = await driving.upload(
             factory=self.factory,
@@ -232,10 +239,17 @@ class CampaignRunner:
             number=1,
             cpu=self.cpu,
         )
-        mission = sent.mission
-        c = await self._update(c.id, step="starting", mission_ids=[*c.mission_ids, mission.id])
+        c = await self._update(c.id, step="starting")
+        await self._drive(c, k, sent.mission)
+        await self._update(c.id, done=k + 1, step=None)
+
+    async def _drive(self, c: Campaign, k: int, mission: Mission) -> None:
+        """Start ``mission`` (listed with the campaign's) and wait for its end: complete,
+        or the campaign ends stopped (a Stop) or failed, saying why."""
+        c = await self._update(c.id, mission_ids=[*c.mission_ids, mission.id])
         await driving.start(factory=self.factory, link=self.link, mission_id=mission.id)
-        await self._update(c.id, step="driving")
+        step = "driving" if mission.plan_id is not None else "driving to the start"
+        await self._update(c.id, step=step)
         ended = await self._until(lambda s: _ended_mission(s, mission.id))
         if ended.state == MISSION_STOPPED:
             c = await self._update(c.id)
@@ -247,7 +261,28 @@ class CampaignRunner:
             raise RoverUnavailable(
                 f"mission {mission.id} ended {ended.state}: {ended.reason or 'no reason given'}"
             )
-        await self._update(c.id, done=k + 1, step=None)
+
+    def _away_from(self, field_id: int, cell: tuple[int, int]) -> bool:
+        """Whether the rover stands farther than `AWAY_M` from ``cell``'s centre."""
+        rover = self.link.snapshot() if self.link is not None else {}
+        if rover.get("lat") is None or rover.get("lon") is None:
+            return False  # the upload says what is wrong
+        with self.factory() as s:
+            georef = fields.georef_of(fields.get(session=s, field_id=field_id))
+        lat, lon = georef.cell_to_latlon([cell[0]], [cell[1]])
+        return distance_m((rover["lat"], rover["lon"]), (float(lat[0]), float(lon[0]))) > AWAY_M
+
+    async def _transit(self, field_id: int, to: tuple[int, int]) -> Mission:
+        """The rover's drivable way to the cruise's start (`driving.transit`), uploaded."""
+        sent = await driving.transit(
+            factory=self.factory,
+            settings=self.settings,
+            link=self.link,
+            field_id=field_id,
+            to=(int(to[0]), int(to[1])),
+            cpu=self.cpu,
+        )
+        return sent.mission
 
     async def stop_campaign(self, campaign_id: int) -> Campaign:
         """Stop the campaign now, whatever its step: its task cancelled, its planning job

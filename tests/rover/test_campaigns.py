@@ -13,7 +13,7 @@ from typing import Any
 import httpx
 import pytest
 
-from planner import FieldState, parse_text
+from planner import FieldState, GeoReference, parse_text
 from planner.targets import choose_target
 from tests.data import FARM
 from tests.rovers import ENV, LAT0, LON0, START, TARGET, connected, rover_args, sim_rover
@@ -213,3 +213,26 @@ def test_stop_during_a_campaign_ends_it_stopped_with_the_reason(
         time.sleep(5.0)  # a campaign still going would upload its next cruise in this time
     rows = [json.loads(line) for line in record.read_text().splitlines()]
     assert rows[-1]["uploads"] == uploads and not rows[-1]["armed"]
+
+
+def test_a_campaign_drives_the_rover_to_its_start_first_when_it_stands_away(
+    served: tuple[Server, int], tmp_path: Path
+) -> None:
+    """The rover parked at the far end of the field (the first waypoint may be at most
+    3 m from it here): the campaign drives it to the cruise's start by a checked route,
+    pump off (a transit, recorded as a cruise without water), then drives the cruise."""
+    server, port = served
+    lat, lon = GeoReference(LAT0, LON0, 1.0).cell_to_latlon([TARGET[0]], [TARGET[1]])
+    args = rover_args(tmp_path, home=f"{lat[0]},{lon[0]}")
+    with server.client() as api, sim_rover(*args, speedup=8, port=port):
+        wait_for(lambda: connected(api, (float(lat[0]), float(lon[0]))), 20, "the rover link")
+        field = a_field(api)
+        made = api.post(f"/api/fields/{field['id']}/campaigns", json={**REQUEST, "cruises": 1})
+        assert made.status_code == 202, made.text
+        done = wait_for(lambda: ended(api, made.json()["id"]), 180, "the campaign to end")
+        assert done["state"] == "complete", done["error"]
+        transit, cruise = (api.get(f"/api/missions/{m}").json() for m in done["mission_ids"])
+        assert transit["plan_id"] is None and transit["state"] == "complete"
+        assert cruise["plan_id"] == done["plan_ids"][0] and cruise["state"] == "complete"
+        cruises = api.get(f"/api/fields/{field['id']}/cruises").json()["items"]
+        assert [c["litres"] == 0.0 for c in cruises] == [True, False]
