@@ -201,6 +201,12 @@ def test_map_to_plan_to_rover_to_recorded_cruise(
     page.wait_for_function(
         "document.getElementById('rover-state').textContent.includes('MISSION')", timeout=20_000
     )
+    # How long the mission has left, from its forecast and progress (stops included).
+    page.wait_for_function(
+        "/time left\\d+ (s|min)/.test(document.getElementById('rover-state').textContent)",
+        timeout=10_000,
+    )
+    assert " left, pump" in page.text_content("#rover-strip")
     # The map and the rover's status in view together: at 1400x900 on one screen, on a
     # tablet with the map held at the top.
     if page.viewport_size["width"] >= 1100:

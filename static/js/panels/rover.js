@@ -16,10 +16,15 @@ function showRover(s) {
     ["position", s.lat != null ? `${s.lat.toFixed(6)}, ${s.lon.toFixed(6)}` : "-"],
     ["heading", s.heading != null ? `${Math.round(s.heading)} deg` : "-"],
     ["armed", s.armed ? "yes" : "no"], ["mode", s.mode ?? "-"],
-    ["battery", s.battery != null ? `${Math.round(s.battery)} %` : "-"],
+    ["battery", s.battery != null ? `${Math.round(100 * s.battery)} %` : "-"],
     ["pump", s.pump == null ? "-" : s.pump > 0 ? `on (${Math.round(100 * s.pump)} %)` : "off"],
     ["mission", missionText(s)],
   ];
+  if (s.time_left_s != null) items.push(["time left", duration(s.time_left_s)]);
+  if (s.manoeuvre) items.push(["manoeuvre", s.manoeuvre]);
+  if (s.moved_after_end_m != null) {
+    items.push(["after the end", `moved ${s.moved_after_end_m.toFixed(1)} m: held`]);
+  }
   if (s.lost_for_s) items.push(["lost for", `${Math.round(s.lost_for_s)} s`]);
   dl.textContent = "";
   for (const [k, v] of items) {
@@ -31,8 +36,9 @@ function showRover(s) {
     map.draw();
   }
   // Under the map, so the map and the rover's state are in view together.
+  const left = s.time_left_s != null ? `, ${duration(s.time_left_s)} left` : "";
   $("rover-strip").textContent = s.connected
-    ? `Rover: ${missionText(s)}, pump ${s.pump > 0 ? `on (${Math.round(100 * s.pump)} %)` : "off"}, ${s.mode ?? "-"}`
+    ? `Rover: ${s.manoeuvre ?? missionText(s)}${left}, pump ${s.pump > 0 ? `on (${Math.round(100 * s.pump)} %)` : "off"}, ${s.mode ?? "-"}`
     : `Rover: not connected${s.error ? ` (${s.error})` : ""}`;
   $("mission-progress").max = s.parts || 1;
   $("mission-progress").value = s.recording ? (s.part || 0) : 0;
@@ -40,9 +46,11 @@ function showRover(s) {
   if (s.mission_id && (!state.mission || state.mission.id !== s.mission_id)) {
     refreshMission(s.mission_id).catch(() => {});
   }
-  const running = s.recording || (state.mission && state.mission.state === "running");
+  const running = s.recording || (state.mission && state.mission.state === "running")
+    || ACTIVE.has(s.phase);
   $("start-mission").disabled = !(state.mission && state.mission.state === "uploaded" && s.connected);
-  $("stop-mission").disabled = !running;
+  // Stop works in every state: a mission in any phase, a manoeuvre, an armed rover.
+  $("stop-mission").disabled = !(s.connected && (running || s.armed || s.manoeuvre));
   // One mission at a time: the server refuses an upload while one runs.
   $("upload-mission").disabled = running || !state.plan?.results;
   const start = roundStart();
@@ -55,11 +63,28 @@ function showRover(s) {
   state.wasRecording = s.recording;
 }
 
+// Phases in which a mission runs on the rover (app/rover/machine.py).
+const ACTIVE = new Set(["starting", "driving", "recovering", "spraying", "refilling", "advancing", "braking"]);
+const PHASE_WORDS = {
+  starting: "starting", driving: "driving", recovering: "back onto its route",
+  spraying: "spraying standing", refilling: "refilling", advancing: "on to its next part",
+  braking: "braking to a stop",
+};
+
 function missionText(s) {
-  if (!s.mission_id) return "none";
+  if (!s.mission_id) return s.phase && !ACTIVE.has(s.phase) ? `none (the last ${s.phase})` : "none";
   const part = s.parts ? `, part ${s.part ?? 0} of ${s.parts}` : "";
-  const hold = s.holding ? `, ${s.holding === "refill" ? "refilling" : "spraying standing"} ${Math.round(s.hold_left_s ?? 0)} s` : "";
-  return `#${s.mission_id}${s.recording ? " driving" : " uploaded"}${part}${hold}`;
+  const phase = PHASE_WORDS[s.phase] ?? (s.recording ? "driving" : "uploaded");
+  const hold = s.holding ? ` ${Math.round(s.hold_left_s ?? 0)} s` : "";
+  return `#${s.mission_id} ${phase}${hold}${part}`;
+}
+
+/** Seconds as "12 s", "4 min 05 s" or "1 h 02 min". */
+function duration(seconds) {
+  const s = Math.max(0, Math.round(seconds));
+  if (s < 60) return `${s} s`;
+  if (s < 3600) return `${Math.floor(s / 60)} min ${String(s % 60).padStart(2, "0")} s`;
+  return `${Math.floor(s / 3600)} h ${String(Math.floor((s % 3600) / 60)).padStart(2, "0")} min`;
 }
 
 async function refreshMission(id) {
@@ -166,12 +191,20 @@ async function startMission() {
 }
 
 async function stopMission() {
+  // Stop whatever the rover does: the mission it drives (named or not: another tab's,
+  // one taken up after a restart), a manoeuvre, or an armed rover with none.
   say($("rover-error"));
+  const driving = state.rover?.mission_id ?? (state.mission?.state === "running" ? state.mission.id : null);
   try {
-    const id = (state.mission && state.mission.id) || state.rover.mission_id;
-    const m = await api(`/missions/${id}/stop`, { method: "POST" });
-    state.mission = m;
-    $("mission-state").textContent = `Mission #${m.id} stopped (${m.stop_method}).`;
+    const s = await api("/rover/stop", { method: "POST" });
+    const id = s.phase === "stopped" ? driving : null;
+    if (id) {
+      state.mission = await api(`/missions/${id}`);
+      $("mission-state").textContent = `Mission #${id} stopped (${s.stopped}).`;
+    } else {
+      $("mission-state").textContent = `Rover stopped (${s.stopped}): disarmed, pump off.`;
+    }
+    showRover(await api("/rover"));
     if (state.field) emit("cruise");
   } catch (err) {
     say($("rover-error"), err);
