@@ -2,8 +2,10 @@
 
 Not a test: the measurement behind the rover's closing notes and ``docs/rover.md``. One
 run starts its own PX4 (home on the field's start cell), ``fieldant sim-sensor`` and
-``fieldant serve``, plans with default settings, uploads, starts, waits for the end and
-prints one table row; ``--readers N`` keeps N clients reading the API meanwhile::
+``fieldant serve``, plans with default settings, uploads, starts, waits for the end,
+watches the rover a minute more (PX4 still running) and prints one table row;
+``--readers N`` keeps N clients reading the API meanwhile (a read counts as good only
+when it answers 200)::
 
     PX4_SITL_BUILD=../shared/px4-sitl python -m tests.sitl.measure --field sitl
     PX4_SITL_BUILD=../shared/px4-sitl python -m tests.sitl.measure --field farm --readers 20
@@ -26,6 +28,7 @@ from typing import Any
 import httpx
 import numpy as np
 
+from app.rover.geo import distance_m
 from planner import GeoReference, irrigated_mask, load_map, parse_text
 from tests.server import ROOT, Server
 from tests.sitl import test_px4_rover as sitl_test
@@ -33,6 +36,7 @@ from tests.sitl.px4 import stack
 from tests.waiting import wait_for
 
 LAT0, LON0 = 20.0586, 110.3238
+AFTER_S = 60.0  # the rover is watched this long after the end, PX4 still running
 
 
 def fields() -> dict[str, tuple[list[str], tuple[int, int], tuple[int, int], float]]:
@@ -66,14 +70,15 @@ class Readers:
             f"/api/fields/{self.field_id}/plans",
             f"/api/fields/{self.field_id}/readings",
             f"/api/fields/{self.field_id}/cruises",
-            "/api/missions",
+            f"/api/fields/{self.field_id}/missions",
         ]
         with httpx.Client(base_url=self.url, timeout=30) as c:
             k = 0
             while not self.stop.is_set():
                 began = time.monotonic()
                 try:
-                    ok = c.get(paths[k % len(paths)]).status_code < 500
+                    # A read that works is a 200: every one of these exists.
+                    ok = c.get(paths[k % len(paths)]).status_code == 200
                 except httpx.HTTPError:
                     ok = False
                 self.latencies.append(time.monotonic() - began)
@@ -152,6 +157,12 @@ def _drive(
 
         done = wait_for(finished, 120 + 3 * mission["seconds"], "the mission to end")
         driven_s = time.monotonic() - began
+        # PX4 keeps running after the end: where the rover is a minute later.
+        end = api.get("/api/rover").json()
+        after = []
+        for _ in range(int(AFTER_S * 2)):
+            time.sleep(0.5)
+            after.append(api.get("/api/rover").json())
     cruise = next(
         c
         for c in api.get(f"/api/fields/{field['id']}/cruises").json()["items"]
@@ -186,6 +197,10 @@ def _drive(
         "deepest_m": cruise["extra"]["incursion_m"],
         "off_field_m": cruise["extra"].get("off_field_m"),
         "end_m": round(float(np.hypot(r[-1] - 0.5 - target[0], c[-1] - 0.5 - target[1])), 2),
+        "moved_after_end_m": round(
+            max(distance_m((end["lat"], end["lon"]), (a["lat"], a["lon"])) for a in after), 2
+        ),
+        "armed_after_end": any(a["armed"] for a in after),
         "link_lost_polls": len(lost),
         "lost_in_log": log.count("vehicle lost"),
         "readers": readers,
