@@ -28,6 +28,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from app.rover.geo import frame_near
 from app.rover.protocol import (
     DO_CHANGE_SPEED,
     DO_SET_ACTUATOR,
@@ -50,7 +51,6 @@ from planner.vehicle import Vehicle
 
 NAN = math.nan
 LEAD_IN_M = 0.4
-_M_PER_DEG = 111_320.0
 
 
 @dataclass(frozen=True)
@@ -163,16 +163,16 @@ def set_off_from(part: list[MissionItemSpec], lat: float, lon: float) -> list[Mi
     if k is None:
         return part
     toward = next((it for it in part[k + 1 :] if it.command == NAV_WAYPOINT), None)
-    north = east = 0.0
+    at = (lat, lon)
     if toward is not None:
-        east_per_deg = _M_PER_DEG * math.cos(math.radians(lat))
-        dn = (toward.x / 1e7 - lat) * _M_PER_DEG
-        de = (toward.y / 1e7 - lon) * east_per_deg
-        leg = math.hypot(dn, de)
+        frame = frame_near(lat, lon)
+        n0, e0 = frame.point(lat, lon)
+        n1, e1 = frame.point(toward.x / 1e7, toward.y / 1e7)
+        leg = math.hypot(n1 - n0, e1 - e0)
         if leg > 1e-6:
             ahead = min(LEAD_IN_M, leg / 2) / leg
-            north, east = dn * ahead / _M_PER_DEG, de * ahead / east_per_deg
-    first = replace(part[k], x=round((lat + north) * 1e7), y=round((lon + east) * 1e7))
+            at = frame.geo(n0 + (n1 - n0) * ahead, e0 + (e1 - e0) * ahead)
+    first = replace(part[k], x=round(at[0] * 1e7), y=round(at[1] * 1e7))
     return [*part[:k], first, *part[k + 1 :]]
 
 

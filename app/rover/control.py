@@ -27,9 +27,10 @@ from mavsdk.plugins.mission_raw import MissionRawError
 
 from app.errors import Conflict, RoverUnavailable
 from app.rover.geo import distance_m, frame_near
+from app.rover.holding import brake
 from app.rover.link import PumpWiring, RoverLink, UploadReport
 from app.rover.machine import ACTIVE, Phase
-from app.rover.pilot import MissionPilot, PilotHooks, PilotLimits, brake
+from app.rover.pilot import MissionPilot, PilotHooks, PilotLimits
 from app.rover.protocol import NAV_WAYPOINT, MissionItemSpec, first_difference
 from app.rover.state import ActiveMission
 from planner.vehicle import Vehicle
@@ -213,7 +214,7 @@ class RoverControl:
         await self.link.require_vehicle()
         self._end_watch()
         await self.link.quiet(5.0)
-        return await brake(self.link, self.limits)
+        return await brake(self.link, self.limits.brake_timeout_s)
 
     # -- backing out ----------------------------------------------------------------
     async def back_out(self, metres: float) -> float:
@@ -278,7 +279,8 @@ class RoverControl:
             while self.link.forward_speed() < -0.08 and time.monotonic() < deadline:
                 await asyncio.sleep(0.05)
             sticks["throttle"] = 0.0
-            await brake(self.link, self.limits)  # HOLD, still, disarmed (sticks still on)
+            # HOLD, a standstill, disarmed (the sticks still on: PX4 wants them till then)
+            await brake(self.link, self.limits.brake_timeout_s)
         finally:
             stream.cancel()
             self.link.set(manoeuvre=None)
@@ -367,7 +369,7 @@ class RoverControl:
             if watch.may_arm and not self.link.get("armed") and self.link.lost_at is None:
                 with contextlib.suppress(Exception):
                     await self.link.arm()
-            await brake(self.link, self.limits)
+            await brake(self.link, self.limits.brake_timeout_s)
         finally:
             watch.holding = None
             watch.at = self.link.position  # measured again from where it was held

@@ -17,6 +17,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from app.rover.builder import set_off_from
+from app.rover.geo import LocalFrame, frame_near
 from app.rover.protocol import (
     DO_CHANGE_SPEED,
     DO_SET_ACTUATOR,
@@ -28,8 +29,6 @@ from planner import FieldGrid, GeoReference
 from planner.clearance import beyond_edge, clearance_at
 from planner.dubins import Curve, words
 from planner.vehicle import State, Vehicle, acceptance_radius, step
-
-_M_PER_DEG = 111_320.0
 
 
 @dataclass(frozen=True)
@@ -80,41 +79,41 @@ class KeepOut:
         return np.asarray(r, dtype=np.float64) - 0.5, np.asarray(c, dtype=np.float64) - 0.5
 
 
+def _frame(lat: float, lon: float) -> _Frame:
+    return _Frame(LocalFrame(lat, lon))
+
+
 @dataclass(frozen=True)
 class _Frame:
-    """Flat-earth metres north and east of ``lat, lon``: parts span tens of metres."""
+    """Metres north and east of a point (`app.rover.geo.LocalFrame` about it)."""
 
-    lat: float
-    lon: float
-
-    @property
-    def east_per_deg(self) -> float:
-        return _M_PER_DEG * math.cos(math.radians(self.lat))
+    local: LocalFrame
 
     def of(self, it: MissionItemSpec) -> tuple[float, float]:
         """An item's position in the frame."""
-        return ((it.x / 1e7 - self.lat) * _M_PER_DEG, (it.y / 1e7 - self.lon) * self.east_per_deg)
+        return self.local.point(it.x / 1e7, it.y / 1e7)
 
     def latlon(self, ne: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Latitudes and longitudes of ``(k, 2)`` north, east metres."""
-        return self.lat + ne[:, 0] / _M_PER_DEG, self.lon + ne[:, 1] / self.east_per_deg
+        return self.local.to_geo(ne[:, 0], ne[:, 1])
+
+
+def _about(lat: float, lon: float, items: list[MissionItemSpec]) -> NDArray[np.float64]:
+    """``(k, 2)`` north, east metres of the items from ``lat, lon`` (a cached frame near
+    the point: this runs for every position the rover reports)."""
+    frame = frame_near(lat, lon)
+    here = np.array(frame.point(lat, lon), dtype=np.float64)
+    north, east = frame.to_local([it.x / 1e7 for it in items], [it.y / 1e7 for it in items])
+    out: NDArray[np.float64] = np.stack([north, east], axis=1) - here
+    return out
 
 
 def distance_to_route(lat: float, lon: float, items: list[MissionItemSpec]) -> float:
-    """Metres from ``lat, lon`` to the polyline of the items' waypoints (inf without any).
-
-    Local flat-earth metres around the point: parts are tens of metres long."""
-    wps = [(it.x / 1e7, it.y / 1e7) for it in items if it.command == NAV_WAYPOINT]
+    """Metres from ``lat, lon`` to the polyline of the items' waypoints (inf without any)."""
+    wps = [it for it in items if it.command == NAV_WAYPOINT]
     if not wps:
         return math.inf
-    ll = np.array(wps)
-    pts = np.stack(
-        [
-            (ll[:, 0] - lat) * _M_PER_DEG,
-            (ll[:, 1] - lon) * _M_PER_DEG * math.cos(math.radians(lat)),
-        ],
-        axis=1,
-    )
+    pts = _about(lat, lon, wps)
     if len(pts) == 1:
         return float(np.hypot(*pts[0]))
     a, b = pts[:-1], pts[1:]
@@ -136,20 +135,19 @@ def past_waypoint(items: list[MissionItemSpec], seq: int, lat: float, lon: float
     off facing away) circles back to it, or, once more than the pure-pursuit lookahead
     beyond it, follows the leg's extension for good. ArduPilot and later PX4 take a
     waypoint as passed once the rover crosses the line through it square to the leg;
-    the link does that for PX4 (`MissionPilot._move_on`). The last waypoint of a part is a
+    the pilot does that for PX4 (`app.rover.keeper`). The last waypoint of a part is a
     stop PX4 brakes onto, and usually stops 0.2-0.5 m short of; once in SITL it came in
     on a 45-degree turn 0.95 m before the stop, missed it and drove straight on."""
     nav = [k for k, it in enumerate(items) if it.command == NAV_WAYPOINT]
     if seq not in nav or nav.index(seq) == 0:
         return None
-    prev, wp = items[nav[nav.index(seq) - 1]], items[seq]
-    east_per_deg = _M_PER_DEG * math.cos(math.radians(lat))
-    leg = ((wp.x - prev.x) / 1e7 * _M_PER_DEG, (wp.y - prev.y) / 1e7 * east_per_deg)
+    prev, wp = _about(lat, lon, [items[nav[nav.index(seq) - 1]], items[seq]])
+    leg = wp - prev
     length = math.hypot(*leg)
     if length < 1e-6:
         return None
-    here = ((lat - wp.x / 1e7) * _M_PER_DEG, (lon - wp.y / 1e7) * east_per_deg)
-    return (here[0] * leg[0] + here[1] * leg[1]) / length
+    here = -wp  # the rover is the origin
+    return float(here[0] * leg[0] + here[1] * leg[1]) / length
 
 
 def clearance_onto_next_leg(
@@ -179,7 +177,7 @@ def clearance_onto_next_leg(
         (it for it in reversed(items[: after[0]]) if it.command == DO_CHANGE_SPEED), None
     )
     speed = speed_item.param2 if speed_item is not None and speed_item.param2 > 0 else v.speed
-    frame = _Frame(lat, lon)
+    frame = _frame(lat, lon)
     start, target = frame.of(items[seq]), frame.of(items[after[0]])
     beyond = frame.of(items[after[1]]) if len(after) > 1 else None
     radius = acceptance_radius(v, start, target, beyond)
@@ -246,7 +244,7 @@ def _turn_onto(
     radius: float,
     keep_out: KeepOut | None,
 ) -> list[MissionItemSpec]:
-    frame = _Frame(lat, lon)
+    frame = _frame(lat, lon)
     goal = frame.of(items[target])
     prev = next(
         (items[k] for k in range(target - 1, -1, -1) if items[k].command == NAV_WAYPOINT), None

@@ -38,15 +38,12 @@ from tenacity import AsyncRetrying, RetryCallState, retry_if_exception_type, wai
 from app.errors import Conflict, RoverUnavailable
 from app.rover.builder import Stop, set_off_from
 from app.rover.geo import distance_m
-from app.rover.guard import (
-    clearance_onto_next_leg,
-    distance_to_route,
-    past_waypoint,
-    rest_of_part,
-)
+from app.rover.guard import rest_of_part
+from app.rover.holding import HoldWatch, brake, keep_still
+from app.rover.keeper import GiveUp, MoveOn, PartDone, Resend, RouteKeeper
 from app.rover.link import RoverLink
 from app.rover.machine import ACTIVE, ENDED, STOPS, Event, MissionMachine, Phase
-from app.rover.protocol import DO_SET_ACTUATOR, NAV_WAYPOINT, MissionItemSpec
+from app.rover.protocol import NAV_WAYPOINT, MissionItemSpec
 from app.rover.state import ActiveMission, Sample
 
 log = logging.getLogger("fieldant.rover")
@@ -54,28 +51,6 @@ E, P = Event, Phase
 
 # Metres a rover must move to count as moving (the stall check): more than a creep.
 MOVED_M = 0.5
-# Metres beyond a waypoint, along the leg into it, at which the pilot takes it as passed.
-PASSED_M = 0.3
-# Metres from a stop within which a rover beyond it is taken to have reached it.
-STOP_PASSED_M = 1.5
-# Metres deeper than where it was held that a recovery may take the rover on its way out.
-ESCAPE_SLACK_M = 0.2
-# Past the field's edge, as much as a turn back takes: held there facing out, a forward-only
-# rover with 1.5 m turns goes that much further before it heads back in.
-EDGE_ESCAPE_M = 1.5
-# Metres beyond the routes' headland (FIELDANT_ROVER_EDGE_M) at which the guard holds: PX4
-# strays up to 0.9 m from the curves routes keep 0.75 m inside that line (a SITL campaign
-# turning out of a corner was held at 1.5 m four times).
-EDGE_SLACK_M = 1.0
-# Turns back onto a leg after a waypoint passed wide, per part (`_move_on`); each moves
-# the rover on by at least one waypoint, and a turn's own corners can be missed.
-MAX_REJOINS = 3
-# Recoveries a part may have; the next one ends the mission.
-MAX_RECOVERIES = 3
-# Metres a held rover may coast from PX4's hold point before the point is moved to it.
-RECENTRE_M = 0.25
-# A braking rover stands still once it has moved less than STILL_M in STILL_FOR_S.
-STILL_M, STILL_FOR_S = 0.1, 1.0
 # Tries of a next part's upload and start (upload failures, a refusal) while the vehicle
 # answers; while it is lost the pilot waits for it, up to the lost timeout.
 PART_TRIES = 4
@@ -141,9 +116,14 @@ class MissionPilot:
         self._executor, self._on_end = executor, on_end
         self.machine = MissionMachine(mission.id)
         self.part = 0
-        self.on_vehicle: list[MissionItemSpec] = mission.parts[0]  # the part it holds
-        self.total = len(self.on_vehicle)  # its items (MISSION_CURRENT's total)
-        self.uploads = 0  # transfers of this mission: which one the vehicle holds
+        self.keeper = RouteKeeper(
+            mission.keep_out,
+            limits.off_route_m,
+            limits.keep_out_m,
+            limits.rejoin_clearance_m,
+            mission.parts[0],
+        )
+        self.total = len(mission.parts[0])  # items of the part it holds (MISSION_CURRENT's)
         self.pending: list[Sample] = []
         self.started = False  # the vehicle reported the mission active since Start
         self._last_state = 0
@@ -151,12 +131,6 @@ class MissionPilot:
         self._tasks: set[asyncio.Task[Any]] = set()
         self._ending: asyncio.Task[Any] | None = None  # the task that ends the mission
         self._closed = False
-        self.recoveries = self.rejoins = 0
-        #: the least depth into water or obstacles, and beyond the field's edge, since
-        #: the part set off (`_escape_from_here`)
-        self.escape = (0.0, 0.0)
-        #: the last waypoint taken as passed (`_move_on`): (upload, seq)
-        self.moved_on: tuple[int, int] | None = None
         self.moved_from: tuple[float, float] | None = None
         self.moved_at = time.monotonic()
         self.stop_left: float | None = None
@@ -245,10 +219,47 @@ class MissionPilot:
         self.pending.append(Sample(time.time(), lat, lon, self.link.get("pump") or 0.0))
         if self.moved_from is None or distance_m(self.moved_from, (lat, lon)) > MOVED_M:
             self.moved_from, self.moved_at = (lat, lon), time.monotonic()
-        if self.phase is P.DRIVING and not self._closed:
-            self._guard(lat, lon)
-            if self.phase is P.DRIVING:
-                self._move_on(lat, lon)
+        if self.phase is not P.DRIVING or self._closed:
+            return
+        if self.link.current.get("state") != 3 or self.link.get("mode") != "MISSION":
+            return
+        seq = self.link.current.get("seq", 0)
+        decision = self.keeper.decide(lat, lon, seq, self.link.get("heading"), self.link.vehicle)
+        if isinstance(decision, Resend) and decision.rejoin:
+            log.info(
+                "rover in part %d %s: holding it and turning it onto that leg",
+                self.part + 1,
+                decision.why,
+            )
+            self._fire(E.OFF_ROUTE, decision.why)
+            self._spawn(self._resend_from_here(decision.seq))
+        elif isinstance(decision, Resend):
+            log.warning(
+                "rover off its route in part %d: %s, heading for item %d: holding it and "
+                "sending the rest of the part from where it stands",
+                self.part + 1,
+                decision.why,
+                seq,
+            )
+            self._fire(E.OFF_ROUTE, decision.why)
+            self._spawn(self._resend_from_here(decision.seq))
+        elif isinstance(decision, MoveOn):
+            log.info(
+                "rover passed item %d of part %d outside PX4's acceptance radius: going on",
+                seq,
+                self.part + 1,
+            )
+            self._send(self._set_current(decision.seq, self.keeper.upload))
+        elif isinstance(decision, PartDone):
+            log.info(
+                "rover passed the stop at item %d of part %d outside PX4's acceptance "
+                "radius: held where it is",
+                seq,
+                self.part + 1,
+            )
+            self._part_done(decision.closing_pump)
+        elif isinstance(decision, GiveUp):
+            self._spawn_end(self.fault(f"{decision.reason} in part {self.part + 1}"))
 
     def on_reading(self, value: float, lat: float, lon: float) -> None:
         if self.phase in ACTIVE:
@@ -286,7 +297,7 @@ class MissionPilot:
         # The state before the start (not started, after the upload): a short first part
         # can be complete before anyone sees it active.
         self._last_state = self.link.current.get("state", 0)
-        self._escape_from_here()
+        self.keeper.set_off(self.link.position)
         self.link.set(mission_id=self.mission.id, part=1, parts=len(self.mission.parts))
         try:
             # The pump off before the motors arm: an output never set reads mid-scale
@@ -323,97 +334,10 @@ class MissionPilot:
         self.started = False
         await self.link.disarm()
 
-    # -- driving: the guard ---------------------------------------------------------
-    def _guard(self, lat: float, lon: float) -> None:
-        """Put a rover that left the part it drives back on it (see `app.rover.guard`)."""
-        if self.link.current.get("state") != 3 or self.link.get("mode") != "MISSION":
-            return
-        off = distance_to_route(lat, lon, self.on_vehicle)
-        keep_out = self.mission.keep_out
-        deep = keep_out.depth(lat, lon) if keep_out is not None else 0.0
-        out = keep_out.beyond(lat, lon) if keep_out is not None else 0.0
-        # A part that set off from inside may drive out, not deeper (`_escape_from_here`).
-        self.escape = (min(self.escape[0], deep), min(self.escape[1], out))
-        deep_ok = max(self.limits.keep_out_m, self.escape[0] + ESCAPE_SLACK_M)
-        edge_m = keep_out.edge_m if keep_out is not None else 0.0
-        out_ok = max(edge_m + EDGE_SLACK_M, self.escape[1] + EDGE_ESCAPE_M)
-        if off > self.limits.off_route_m or deep > deep_ok or out > out_ok:
-            self.recoveries += 1
-            why = (
-                f"{off:.0f} m off, {deep:.1f} m into water or obstacles, {out:.1f} m beyond "
-                "the field's edge"
-            )
-            if self.recoveries > MAX_RECOVERIES:
-                self._spawn_end(
-                    self.fault(
-                        f"the rover left its route {self.recoveries} times in part "
-                        f"{self.part + 1} ({why})"
-                    )
-                )
-                return
-            seq = self.link.current.get("seq", 0)
-            log.warning(
-                "rover off its route: %s, heading for item %d of part %d: holding it and "
-                "sending the rest of the part from where it stands",
-                why,
-                seq,
-                self.part + 1,
-            )
-            self._fire(E.OFF_ROUTE, why)
-            self._spawn(self._resend_from_here(seq))
-
-    def _move_on(self, lat: float, lon: float) -> None:
-        """Take a waypoint the rover passed wide of as reached: PX4 is told to go on to
-        the item after it (`app.rover.guard.past_waypoint` says why)."""
-        if self.link.current.get("state") != 3 or self.link.get("mode") != "MISSION":
-            return
-        items, seq = self.on_vehicle, self.link.current.get("seq", 0)
-        if self.moved_on is not None and self.moved_on >= (self.uploads, seq):
-            return  # once, and never back: PX4 may be past the item it last reported
-        beyond = past_waypoint(items, seq, lat, lon)
-        if beyond is None or beyond < PASSED_M:
-            return
-        self.moved_on = (self.uploads, seq)
-        if all(it.command != NAV_WAYPOINT for it in items[seq + 1 :]):
-            if distance_m((lat, lon), items[seq].latlon) > STOP_PASSED_M:
-                return  # far off to the side: the guard brings it back
-            log.info(
-                "rover passed the stop at item %d of part %d outside PX4's acceptance "
-                "radius: held where it is",
-                seq,
-                self.part + 1,
-            )
-            closing = items[-1] if items and items[-1].command == DO_SET_ACTUATOR else None
-            self._part_done(closing.param1 if closing is not None else None)
-            return
-        heading, keep_out = self.link.get("heading"), self.mission.keep_out
-        if keep_out is not None and heading is not None and self.rejoins < MAX_REJOINS:
-            clear = clearance_onto_next_leg(
-                items, seq, lat, lon, heading, keep_out, self.link.vehicle
-            )
-            if clear < self.limits.rejoin_clearance_m:
-                log.info(
-                    "rover passed item %d of part %d outside PX4's acceptance radius, and "
-                    "PX4's way back onto the next leg comes %.2f m from water, obstacles or "
-                    "the field's edge: holding it and turning it onto that leg",
-                    seq,
-                    self.part + 1,
-                    clear,
-                )
-                self.rejoins += 1  # not counted as a recovery
-                self._fire(E.OFF_ROUTE, "a waypoint passed wide near no-go ground")
-                self._spawn(self._resend_from_here(seq + 1))
-                return
-        log.info(
-            "rover passed item %d of part %d outside PX4's acceptance radius: going on",
-            seq,
-            self.part + 1,
-        )
-        self._send(self._set_current(seq + 1, self.uploads))
-
+    # -- driving ----------------------------------------------------------------
     async def _set_current(self, seq: int, upload: int) -> None:
         # PX4 may have reached it after all, or the part been replaced meanwhile.
-        if self.uploads != upload or self.link.current.get("seq") != seq - 1:
+        if self.keeper.upload != upload or self.link.current.get("seq") != seq - 1:
             return
         if self.phase is not P.DRIVING or self._closed:
             return
@@ -427,15 +351,15 @@ class MissionPilot:
             where = self.link.position
             if where is None:
                 raise RoverUnavailable("the rover reports no position")
-            self._escape_from_here()
+            self.keeper.set_off(where)
             part = rest_of_part(
-                self.on_vehicle,
+                self.keeper.part,
                 seq,
                 *where,
                 self.link.get("heading"),
                 keep_out=self.mission.keep_out,
             )
-            await self._transfer(part)
+            await self._transfer(part, new_part=False)
             await self.link.start_mission()
         except (Conflict, RoverUnavailable, MissionRawError) as exc:
             self._spawn_end(self.fault(f"could not put the rover back on its route: {exc}"))
@@ -489,7 +413,7 @@ class MissionPilot:
         if closing_pump is not None:
             await self.link.hold()
             await self.link.set_pump(closing_pump)
-        watch = _HoldWatch(self.link.position)
+        watch = HoldWatch(self.link.position)
         self.stop_left = stop.seconds if left is None else max(left, 0.0)
         self._save()
         done = stop.seconds - self.stop_left  # seconds of it already stood
@@ -512,7 +436,7 @@ class MissionPilot:
         self._fire(E.STOP_OVER)
         await self._next_part(disarmed=watch.disarmed)
 
-    async def _stand(self, kind: str, seconds: float, watch: _HoldWatch) -> None:
+    async def _stand(self, kind: str, seconds: float, watch: HoldWatch) -> None:
         """``seconds`` of the vehicle's clock standing still (`_keep_still`), the stop's
         seconds left counted down and stored every second."""
         end = (self.stop_left or 0.0) - seconds
@@ -552,7 +476,7 @@ class MissionPilot:
             ):
                 with attempt:
                     await self._until_found()
-                    await self._transfer(part)
+                    await self._transfer(part, new_part=True)
                     # Disarmed to stop a creep: telemetry may not say so yet.
                     if disarmed or not self.link.get("armed"):
                         await self.link.arm()  # asks again while PX4 denies it
@@ -561,8 +485,7 @@ class MissionPilot:
             self._spawn_end(self.fault(f"part {self.part + 2} failed: {exc}"))
             return
         self.part += 1
-        self.recoveries = self.rejoins = 0  # the limits are per part
-        self._escape_from_here()
+        self.keeper.set_off(self.link.position)
         self.link.set(part=self.part + 1)
         self._fire(E.DRIVING)
 
@@ -570,49 +493,22 @@ class MissionPilot:
         while self.link.lost_at is not None:
             await asyncio.sleep(0.2)
 
-    async def _transfer(self, part: list[MissionItemSpec]) -> None:
+    async def _transfer(self, part: list[MissionItemSpec], *, new_part: bool) -> None:
         if self._closed:
             raise _Closed
         await self.link.transfer(part)
-        self.on_vehicle, self.total = part, len(part)
-        self.uploads += 1
+        self.keeper.holds(part, new_part=new_part)
+        self.total = len(part)
 
-    async def _keep_still(self, watch: _HoldWatch) -> None:
-        """Keep a rover still while it is held. PX4's rover in HOLD drives back to its
-        hold point when it coasted past it, in a loop (once 5 m into the pond from a
-        refill point): the hold point follows a coasting rover, and a rover that moves
-        anyway is disarmed, motors and pump off at once; the next part arms it."""
-        where = self.link.position
-        if watch.disarmed or where is None or not self.link.get("armed"):
-            return
-        if watch.off_hold_m(*where) > RECENTRE_M and time.monotonic() - watch.moved_at > 0.2:
-            watch.held_at, watch.moved_at = where, time.monotonic()
-            log.info("rover coasting while held: its hold point moved to where it stands")
-            self._send(self.link.hold_at(*where))
-        drift = watch.drift_m(*where)
-        keep_out = self.mission.keep_out
-        deep = keep_out.depth(*where) if keep_out is not None else 0.0
-        if drift <= self.limits.hold_drift_m and deep <= self.limits.keep_out_m:
-            return
-        watch.disarmed = True
-        log.warning(
-            "rover moving during a stop (%.1f m from where it stopped, %.1f m into water or "
-            "obstacles): disarming it until the next part",
-            drift,
-            deep,
+    async def _keep_still(self, watch: HoldWatch) -> None:
+        await keep_still(
+            self.link,
+            watch,
+            self.mission.keep_out,
+            drift_m=self.limits.hold_drift_m,
+            keep_out_m=self.limits.keep_out_m,
+            send=self._send,
         )
-        await self.link.disarm()
-
-    def _escape_from_here(self) -> None:
-        """A part that sets off where the rover stands: if that is inside water or
-        obstacles, or past the field's edge, the rover can only drive out from there, so
-        the guard lets it go no deeper than that (plus slack) for the rest of the part.
-        Held 0.7 m past the edge, a farm run's every recovery set it off again at once."""
-        where, keep_out = self.link.position, self.mission.keep_out
-        if keep_out is None or where is None:
-            self.escape = (0.0, 0.0)
-            return
-        self.escape = (keep_out.depth(*where), keep_out.beyond(*where))
 
     def _from_here(self, part: list[MissionItemSpec]) -> list[MissionItemSpec]:
         """The part setting off from where the rover stands (`set_off_from`): a rover
@@ -628,7 +524,7 @@ class MissionPilot:
 
     async def _brake(self) -> str:
         self._save()
-        return await brake(self.link, self.limits)
+        return await brake(self.link, self.limits.brake_timeout_s)
 
     async def _finish(self, *, driven: bool) -> None:
         """Store the cruise and say the mission ended (only once it is stored, so a page
@@ -695,12 +591,12 @@ class MissionPilot:
             self._spawn_end(self.fault("the rover holds another mission after a restart"))
             return
         self.part = held
-        self.on_vehicle = self.mission.parts[held]
-        self.total = len(self.on_vehicle)
+        self.keeper.part = self.mission.parts[held]
+        self.total = len(self.keeper.part)
         self.link.set(
             mission_id=self.mission.id, recording=True, part=held + 1, parts=len(self.mission.parts)
         )
-        self._escape_from_here()
+        self.keeper.set_off(self.link.position)
         stopped_at = int(progress.get("part", -1))
         if phase in STOPS and stopped_at == held and state == 5:
             left = float(progress.get("stop_left_s") or 0.0)
@@ -748,7 +644,7 @@ class MissionPilot:
         if total <= 0:
             return None
         part = self.part
-        done_share = _share_done(self.on_vehicle, self.link.current.get("seq", 0))
+        done_share = _share_done(self.keeper.part, self.link.current.get("seq", 0))
         left = self._drive_s[part] * (1 - done_share) if self.phase is P.DRIVING else 0.0
         if self.phase is P.DRIVING or self.phase is P.STARTING:
             left += stops.get(part, 0.0)
@@ -797,70 +693,6 @@ class MissionPilot:
             task.cancel()
         if tasks:
             await asyncio.wait(tasks, timeout=5.0)
-
-
-async def brake(link: RoverLink, limits: PilotLimits) -> str:
-    """Pump off, HOLD, and wait for a standstill (the hold point following a coasting
-    rover) before disarming: a disarmed SIH rover coasts on almost without friction
-    (13 m and 41.6 m after two missions that ended at speed). Returns how it was held
-    ("hold", or "clear" when the vehicle would not hold and its mission was cleared).
-
-    Standing still is told by position, not by the reported speed: in HOLD PX4's rover
-    reports 0.1-0.45 m/s for 10 s and more while it steers to and fro on the spot (SITL,
-    after a mission ended at 1 m/s: 0.1 m of movement in that time, and 0.1 m in the 10 s
-    after the disarm)."""
-    if link.lost_at is not None:
-        return "hold"
-    await link.pump_off()
-    how = "hold"
-    if not await link.hold():
-        try:
-            await link.clear_mission()
-        except MissionRawError as exc:
-            log.warning("the rover would neither hold nor clear its mission: %s", exc)
-        how = "clear"
-    watch = _HoldWatch(link.position)
-    deadline = time.monotonic() + limits.brake_timeout_s
-    recent: list[tuple[float, tuple[float, float]]] = []
-    while link.lost_at is None:
-        now, where = time.monotonic(), link.position
-        if now > deadline:
-            log.warning(
-                "the rover still moves after %.0f s of braking: disarming it",
-                limits.brake_timeout_s,
-            )
-            break
-        if where is not None:
-            recent = [(t, p) for t, p in recent if now - t <= STILL_FOR_S] + [(now, where)]
-            settled = now - recent[0][0] >= STILL_FOR_S - 0.15
-            if settled and max(distance_m(p, where) for _, p in recent) <= STILL_M:
-                break
-            if watch.off_hold_m(*where) > RECENTRE_M:
-                watch.held_at = where
-                await link.hold_at(*where)
-        await asyncio.sleep(0.1)
-    await link.disarm()
-    return how
-
-
-@dataclass
-class _HoldWatch:
-    """Where the rover stood when it was held, where PX4 holds it now, and whether it
-    was disarmed since."""
-
-    at: tuple[float, float] | None
-    disarmed: bool = False
-    held_at: tuple[float, float] | None = None
-    moved_at: float = 0.0
-
-    def __post_init__(self) -> None:
-        self.held_at = self.at
-
-    def drift_m(self, lat: float, lon: float) -> float:
-        return 0.0 if self.at is None else distance_m(self.at, (lat, lon))
-
-    def off_hold_m(self, lat: float, lon: float) -> float:
-        return 0.0 if self.held_at is None else distance_m(self.held_at, (lat, lon))
 
 
 def _part_seconds(items: list[MissionItemSpec]) -> float:

@@ -105,16 +105,6 @@ class MissionItemSpec:
         return self.x / 1e7, self.y / 1e7
 
 
-def distance_m(a: tuple[float, float], b: tuple[float, float]) -> float:
-    """Great-circle distance between two (lat, lon) points in metres (haversine)."""
-    p1, p2 = math.radians(a[0]), math.radians(b[0])
-    h = (
-        math.sin((p2 - p1) / 2) ** 2
-        + math.cos(p1) * math.cos(p2) * math.sin(math.radians(b[1] - a[1]) / 2) ** 2
-    )
-    return 2 * 6_371_008.8 * math.asin(math.sqrt(h))
-
-
 def _f32(value: float) -> float:
     """``value`` as MAVLink carries it (float32)."""
     return float(struct.unpack("<f", struct.pack("<f", value))[0])

@@ -114,7 +114,10 @@ def rasterise(text: str, cell_size: float) -> tuple[NDArray[np.uint8], float, fl
     terrain = np.full((rows, cols), OBSTACLE, dtype=np.uint8)
     terrain[shapely.contains_xy(boundary, lon, lat)] = GROUND
     inside = terrain == GROUND
-    half_cell_deg = cell_size / 2 / 111_320.0
+    # Half a cell in degrees of latitude there: points and lines get that much of a buffer.
+    _, lat0 = to_m.transform(0.0, 0.0, direction="INVERSE")
+    _, lat1 = to_m.transform(0.0, cell_size / 2, direction="INVERSE")
+    half_cell_deg = abs(float(lat1) - float(lat0))
     # One union per kind: thousands of small polygons cost one containment test, not
     # one each over the whole grid. Later kinds (in KINDS order) win where they overlap.
     for code in KINDS.values():

@@ -16,6 +16,7 @@ from app.rover.builder import (
     set_off_from,
     waypoints,
 )
+from app.rover.geo import distance_m
 from app.rover.protocol import (
     DO_CHANGE_SPEED,
     DO_SET_ACTUATOR,
@@ -23,7 +24,6 @@ from app.rover.protocol import (
     NAV_DELAY,
     NAV_WAYPOINT,
     checksum,
-    distance_m,
     first_difference,
 )
 from planner import GeoReference, IrrigationParams, PlanParams, parse_text, plan

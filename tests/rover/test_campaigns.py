@@ -144,7 +144,11 @@ def test_a_failing_step_stops_the_campaign_and_says_which(
         campaign = api.post(f"/api/fields/{field['id']}/campaigns", json=REQUEST).json()
         end = wait_for(lambda: ended(api, campaign["id"]), 60, "the campaign")
     assert end["state"] == "failed" and end["done"] == 0
-    assert end["error"].startswith("cruise 1 of 2, uploading: the first waypoint is")
+    # 1.1 km off the field: no drivable way to the cruise's start, and nothing uploaded.
+    assert end["error"].startswith(
+        "cruise 1 of 2, driving to the start: the rover stands on cell (-1108, 0), not on "
+        "the field's drivable ground"
+    ), end["error"]
     assert len(end["plan_ids"]) == 1 and end["mission_ids"] == []
     refused = api.post(f"/api/campaigns/{campaign['id']}/cancel")
     assert refused.status_code == 409 and "has ended (failed)" in refused.json()["detail"]

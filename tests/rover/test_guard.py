@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from app.rover.builder import LEAD_IN_M
+from app.rover.geo import LocalFrame, distance_m
 from app.rover.guard import (
     KeepOut,
     clearance_onto_next_leg,
@@ -23,14 +24,15 @@ from app.rover.protocol import (
     FRAME_MISSION,
     NAV_WAYPOINT,
     MissionItemSpec,
-    distance_m,
 )
 from planner import OBSTACLE, FieldGrid, GeoReference, parse_text
 from planner.dubins import words
 
 LAT, LON = 20.0, 110.0
-M_LAT = 1 / 111_320.0
-M_LON = 1 / (111_320.0 * math.cos(math.radians(LAT)))
+# Degrees a metre north and east at the test's origin (the rover package's geodesy).
+_ORIGIN = LocalFrame(LAT, LON)
+M_LAT = float(_ORIGIN.to_geo([1.0], [0.0])[0][0] - LAT)
+M_LON = float(_ORIGIN.to_geo([0.0], [1.0])[1][0] - LON)
 
 
 def wp(seq: int, north: float, east: float) -> MissionItemSpec:

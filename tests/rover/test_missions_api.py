@@ -467,24 +467,25 @@ def armings(record: Path) -> list[int]:
 
 
 def test_the_next_part_asks_again_while_the_vehicle_denies_arming_for_a_moment(
-    stack: dict[str, Any],
+    tmp_path: Path,
 ) -> None:
     """A rover disarmed during a stop (it crept) is armed for the next part; while PX4
     denies that arming for a moment the pilot asks again, as at the start, and the
     mission completes. Denied five times, a second apart, at every arming: more than
     the four tries an upload of the next part gets (with four, the part failed
-    "interrupted": tried)."""
-    api: httpx.Client = stack["api"]
-    _, plan = planned_round(api)
-    record = stack["data"] / "record-next-part-denied.jsonl"
+    "interrupted": tried). The pump is small, so that every spray stop lasts long
+    enough (16-22 s of the simulator's clock) for the creep to reach 1.5 m."""
+    record = tmp_path / "record-next-part-denied.jsonl"
     args = rover_args(
-        stack["data"], "--hold-creep", "1.0", "--deny-arming", "5", "--record", str(record)
+        tmp_path, "--hold-creep", "1.0", "--deny-arming", "5", "--record", str(record)
     )
-    with sim_rover(*args, speedup=4, port=stack["port"]):
-        mission, start = started(api, plan)
-        assert start.status_code == 200, start.text
-        assert mission["part_count"] > 1
-        done = wait_for(lambda: ended(api, mission["id"]), 180, "the mission to end")
+    with own_server(tmp_path, FIELDANT_PUMP_L_PER_S="0.2") as (server, port):
+        with server.client() as api, sim_rover(*args, speedup=4, port=port):
+            _, plan = planned_round(api)
+            mission, start = started(api, plan)
+            assert start.status_code == 200, start.text
+            assert mission["part_count"] > 1
+            done = wait_for(lambda: ended(api, mission["id"]), 240, "the mission to end")
     assert done["state"] == "complete", done
     arms = armings(record)
     # Armed at the start after five denials, then again after each disarm at a creeping

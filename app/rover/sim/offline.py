@@ -2,7 +2,7 @@
 
 For the season simulator (`app.season`), which drives a day's cruise in well under a
 second: the same `Executor` that ``fieldant sim-rover`` runs (PX4's auto mode as
-measured, `planner.vehicle`), and between parts what `app.rover.link.RoverLink` does:
+measured, `planner.vehicle`), and between parts what `app.rover.pilot.MissionPilot` does:
 wait out the stop with the pump as the part left it, then send the next part setting
 off from where the rover stands.
 """
@@ -15,11 +15,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from app.rover.builder import BuiltMission, MissionSettings, set_off_from
+from app.rover.geo import LocalFrame
 from app.rover.protocol import NAV_WAYPOINT
 from app.rover.sim.executor import Executor
 from planner.vehicle import State, Vehicle
-
-_M_PER_DEG = 111_320.0
 
 
 def drive_mission(
@@ -37,11 +36,8 @@ def drive_mission(
     ``sample_s`` seconds. A part the rover does not finish in four times its length at
     cruise speed plus a minute ends the drive there (as the link's stall rule would)."""
     points = [(it.x / 1e7, it.y / 1e7) for it in mission.items if it.command == NAV_WAYPOINT]
-    lat0, lon0 = points[0]
-    east_per_deg = _M_PER_DEG * math.cos(math.radians(lat0))
-
-    def to_local(lat: float, lon: float) -> tuple[float, float]:
-        return (lat - lat0) * _M_PER_DEG, (lon - lon0) * east_per_deg
+    frame = LocalFrame(*points[0])
+    to_local = frame.point
 
     ahead = next((to_local(*p) for p in points[1:] if to_local(*p) != (0.0, 0.0)), (1.0, 0.0))
     ex = Executor(vehicle, to_local, State(0.0, 0.0, math.atan2(ahead[1], ahead[0])))
@@ -58,22 +54,14 @@ def drive_mission(
             if t >= next_sample:
                 s = ex.state
                 flow = 0.0 if ex.pump is None else (ex.pump - settings.pump_off) / span
-                rows.append(
-                    (
-                        t,
-                        lat0 + s.north / _M_PER_DEG,
-                        lon0 + s.east / east_per_deg,
-                        min(max(flow, 0.0), 1.0),
-                        math.nan,
-                    )
-                )
+                lat, lon = frame.geo(s.north, s.east)
+                rows.append((t, lat, lon, min(max(flow, 0.0), 1.0), math.nan))
                 next_sample = t + sample_s
 
     stops = {stop.part: stop for stop in mission.stops}
     for k, part in enumerate(mission.parts):
         if k:
-            s = ex.state
-            part = set_off_from(part, lat0 + s.north / _M_PER_DEG, lon0 + s.east / east_per_deg)
+            part = set_off_from(part, *frame.geo(ex.state.north, ex.state.east))
         ex.load([it.as_dict() for it in part])
         if not ex.start():
             break
