@@ -28,11 +28,12 @@ from mavsdk.plugins.mission_raw import MissionRawError
 from app.errors import Conflict, RoverUnavailable
 from app.rover.geo import distance_m, frame_near
 from app.rover.holding import brake
-from app.rover.link import PumpWiring, RoverLink, UploadReport
+from app.rover.link import PumpWiring, RoverLink
 from app.rover.machine import ACTIVE, Phase
 from app.rover.pilot import MissionPilot, PilotHooks, PilotLimits
 from app.rover.protocol import NAV_WAYPOINT, MissionItemSpec, first_difference
 from app.rover.state import ActiveMission
+from app.rover.transfer import UploadReport
 from planner.vehicle import Vehicle
 
 log = logging.getLogger("fieldant.rover")

@@ -37,19 +37,19 @@ from mavsdk.asyncio.plugins.param import ParamAsync
 from mavsdk.asyncio.plugins.telemetry import TelemetryAsync
 from mavsdk.plugins.action import ActionError, ActionResult
 from mavsdk.plugins.mavlink_direct import MavlinkDirectError
-from mavsdk.plugins.mission_raw import MissionItem, MissionRawError
+from mavsdk.plugins.mission_raw import MissionRawError
 from tenacity import (
     AsyncRetrying,
     retry_if_exception,
-    stop_after_attempt,
     stop_after_delay,
     wait_fixed,
 )
 
-from app.errors import Conflict, RoverUnavailable
-from app.rover.protocol import MISSION_RESULTS, MissionItemSpec, checksum, first_difference
+from app.errors import RoverUnavailable
+from app.rover.protocol import MissionItemSpec
 from app.rover.protocol import to_autopilot as _to_autopilot
 from app.rover.state import MISSION_STATES, RoverState, real_position
+from app.rover.transfer import MissionTransfers, UploadReport
 from planner.vehicle import Vehicle
 
 log = logging.getLogger("fieldant.rover")
@@ -95,20 +95,6 @@ class PumpWiring:
         return min(max((pwm - self.pwm_off) / (self.pwm_full - self.pwm_off), 0.0), 1.0)
 
 
-@dataclass(frozen=True)
-class UploadReport:
-    """A transfer the vehicle holds: items sent, seconds, and the read-back's checksum."""
-
-    count: int
-    seconds: float
-    sent_checksum: str
-    read_checksum: str
-
-    @property
-    def verified(self) -> bool:
-        return self.sent_checksum == self.read_checksum
-
-
 class LinkObserver(Protocol):
     """What the link tells as it happens (in the link's loop; must not block)."""
 
@@ -151,16 +137,6 @@ def _denied(exc: BaseException) -> bool:
     return isinstance(exc, ActionError) and exc.result == ActionResult.COMMAND_DENIED
 
 
-def _upload_again(exc: BaseException) -> bool:
-    """An upload worth sending again: MAVSDK learns that the vehicle speaks MISSION_INT
-    from its AUTOPILOT_VERSION a moment after it first appears; a transfer that timed out
-    (a lossy link, or a vehicle that has just come back: a test's first upload to a
-    restarted simulator timed out once) is tried again: for up to 5 s in all."""
-    if not isinstance(exc, MissionRawError):
-        return False
-    return exc.result.name in ("INT_MESSAGES_NOT_SUPPORTED", "TIMEOUT", "BUSY")
-
-
 class RoverLink:
     """The link to one vehicle at ``url``; see the module docstring."""
 
@@ -193,10 +169,8 @@ class RoverLink:
         self._mavsdk: Any = None
         self._system: Any = None
         self._found: asyncio.Event | None = None
-        self._lock: asyncio.Lock | None = None  # one mission transfer at a time
+        self.transfers: MissionTransfers | None = None
         self._texts: list[tuple[float, str]] = []
-        self._last_requested: int | None = None
-        self._last_ack: int | None = None
         self.current: dict[str, int] = {}  # the vehicle's last MISSION_CURRENT
         self.altitude = 0.0  # metres above sea level, for commands that need one
         self.velocity = (0.0, 0.0)  # north, east m/s
@@ -295,7 +269,6 @@ class RoverLink:
     # -- lifecycle (in the link's loop) ---------------------------------------------
     async def _boot(self) -> None:
         self._found = asyncio.Event()
-        self._lock = asyncio.Lock()
         self._mavsdk = Mavsdk(
             Configuration.create_with_component_type(ComponentType.GROUND_STATION)
         )
@@ -329,6 +302,9 @@ class RoverLink:
     def _attach(self, system: Any) -> None:
         self._system = system
         self.mission = MissionRawAsync(system)
+        self.transfers = MissionTransfers(
+            self.mission, lambda: self.current, self.texts_since, self.url
+        )
         self.action = ActionAsync(system)
         self.telemetry = TelemetryAsync(system)
         self.direct = MavlinkDirectAsync(system)
@@ -435,10 +411,10 @@ class RoverLink:
     async def _watch_message(self, name: str) -> None:
         async for msg in self.direct.subscribe_message(name):
             f = json.loads(msg.fields_json)
-            if name == "MISSION_REQUEST_INT":
-                self._last_requested = int(f["seq"])
-            elif name == "MISSION_ACK":
-                self._last_ack = int(f["type"])
+            if name == "MISSION_REQUEST_INT" and self.transfers is not None:
+                self.transfers.last_requested = int(f["seq"])
+            elif name == "MISSION_ACK" and self.transfers is not None:
+                self.transfers.last_ack = int(f["type"])
             elif name == "MISSION_CURRENT":
                 self._on_current(f)
             elif name == "SERVO_OUTPUT_RAW":
@@ -662,81 +638,14 @@ class RoverLink:
             self._manual = ManualControlAsync(self._system)
         await self._manual.set_manual_control_input(0.0, steering, (throttle + 1) / 2, 0.0)
 
-    # -- transfers ------------------------------------------------------------------
+    # -- transfers (app.rover.transfer) ---------------------------------------------
     async def download(self) -> list[MissionItemSpec]:
-        back = await self.mission.download_mission()
-        return [
-            MissionItemSpec(**{k: getattr(b, k) for k in MissionItemSpec.__dataclass_fields__})
-            for b in back
-        ]
+        assert self.transfers is not None
+        return await self.transfers.download()
 
     async def transfer(self, items: list[MissionItemSpec]) -> UploadReport:
-        """Upload ``items``, read them back, compare item by item and wait for the vehicle
-        to accept them (one transfer at a time).
-
-        PX4 acknowledges some missions that its feasibility check then rejects: that
-        shows only in MISSION_CURRENT (no mission) and STATUSTEXT, so both are awaited.
-        """
-        assert self._lock is not None
-        async with self._lock:
-            if self._commands:  # one mission exchange at a time (see `send`)
-                await asyncio.wait(set(self._commands), timeout=3.0)
-            raw = [MissionItem(**it.as_dict()) for it in items]
-            self._last_requested = self._last_ack = None
-            began = time.monotonic()
-            try:
-                async for attempt in AsyncRetrying(
-                    retry=retry_if_exception(_upload_again),
-                    wait=wait_fixed(0.1),
-                    stop=stop_after_delay(5.0) | stop_after_attempt(50),
-                    reraise=True,
-                ):
-                    with attempt:
-                        await self.mission.upload_mission(raw)
-            except MissionRawError as exc:
-                raise await self._refusal(exc, items) from None
-            seconds = time.monotonic() - began
-            try:
-                got = await self.download()
-            except MissionRawError as exc:
-                raise Conflict(f"read-back failed: {exc.result.name}") from None
-            difference = first_difference(items, got)
-            if difference is not None:
-                raise Conflict(f"read-back mismatch: {difference}")
-            await self._await_accepted(len(items), began)
-            return UploadReport(len(items), seconds, checksum(items), checksum(got))
-
-    async def _refusal(self, exc: MissionRawError, items: list[MissionItemSpec]) -> Exception:
-        if exc.result.name == "TIMEOUT":
-            return RoverUnavailable(
-                f"the upload to {self.url} timed out: the rover did not answer in time"
-            )
-        for _ in range(20):  # the ACK reaches our subscription on its own path
-            if self._last_ack is not None:
-                break
-            await asyncio.sleep(0.01)
-        seq = self._last_requested
-        item = items[seq] if seq is not None and seq < len(items) else None
-        where = f" at item {seq} ({item.name})" if item is not None else ""
-        why = MISSION_RESULTS.get(self._last_ack or -1, exc.result.name)
-        return Conflict(f"the vehicle refused the mission{where}: {why}")
-
-    async def _await_accepted(self, count: int, began: float) -> None:
-        """Wait for PX4 to report the mission it checked: NO_MISSION with a reason (its
-        feasibility check refused it) is a refusal at once; a silent NO_MISSION can be a
-        MISSION_CURRENT sent before the check ran (seen once in CI), so only one that
-        lasts the whole wait is."""
-        deadline = time.monotonic() + 3.0
-        refused = False
-        while time.monotonic() < deadline:
-            cur = self.current
-            if cur.get("total") == count and cur.get("state", 0) != 0:
-                refused = cur["state"] == 1
-                if not refused:
-                    return
-                words = self.texts_since(began)
-                if words:
-                    raise Conflict(f"the vehicle stored the mission but will not run it: {words}")
-            await asyncio.sleep(0.05)
-        if refused:
-            raise Conflict("the vehicle stored the mission but will not run it: no reason given")
+        """Upload ``items``, read them back, compare them item by item and wait for the
+        vehicle to accept them, one transfer at a time (`MissionTransfers.transfer`),
+        after any one-off command in flight (see `send`)."""
+        assert self.transfers is not None
+        return await self.transfers.transfer(items, after=set(self._commands))
