@@ -639,6 +639,10 @@ class RoverLink:
         await self._manual.set_manual_control_input(0.0, steering, (throttle + 1) / 2, 0.0)
 
     # -- transfers (app.rover.transfer) ---------------------------------------------
+    async def cancel_transfer(self) -> bool:
+        """Cancel an upload under way (`MissionTransfers.cancel`)."""
+        return self.transfers is not None and await self.transfers.cancel()
+
     async def download(self) -> list[MissionItemSpec]:
         assert self.transfers is not None
         return await self.transfers.download()

@@ -201,6 +201,9 @@ class MissionPilot:
         no vehicle call is in flight, brake (unless the vehicle is gone), store."""
         self._fire(event, reason)
         self._closed = True
+        # An upload under way first: once its task is cancelled, nothing says one runs.
+        if await self.link.cancel_transfer():
+            log.info("mission %s: the upload under way cancelled", self.mission.id)
         await self._cancel_tasks()
         how = "hold"
         if self.phase is P.BRAKING:

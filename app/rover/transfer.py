@@ -12,6 +12,7 @@ MISSION_CURRENT and STATUSTEXT, so the transfer waits for those too.
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -68,6 +69,16 @@ class MissionTransfers:
         self.last_requested: int | None = None
         self.last_ack: int | None = None
         self._lock = asyncio.Lock()
+
+    async def cancel(self) -> bool:
+        """Cancel an upload under way (MAVSDK tells the vehicle so, and PX4 keeps the
+        mission it held): a Stop must not leave a part arriving after it. True when
+        there was one."""
+        if not self._lock.locked():
+            return False
+        with contextlib.suppress(MissionRawError):
+            await self.mission.cancel_mission_upload()
+        return True
 
     async def download(self) -> list[MissionItemSpec]:
         back = await self.mission.download_mission()

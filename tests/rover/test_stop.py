@@ -101,7 +101,9 @@ def upload_round(api: httpx.Client, plan_id: int) -> dict[str, Any]:
 
 def assert_stays_stopped(api: httpx.Client, mission: dict[str, Any], record: Path) -> None:
     """Stop answered: for `WATCH_S` the vehicle stays disarmed, pump off, where it stood,
-    and stores no other mission; the mission is stopped with its cruise."""
+    and stores no mission after the one it held when Stop was pressed; the mission is
+    stopped with its cruise."""
+    held = record_of(record)[-1]["uploads"]
     stopped = api.post(f"/api/missions/{mission['id']}/stop")
     assert stopped.status_code == 200, stopped.text
     assert stopped.json()["state"] == "stopped" and stopped.json()["phase"] == "stopped"
@@ -112,7 +114,7 @@ def assert_stays_stopped(api: httpx.Client, mission: dict[str, Any], record: Pat
     first = after[0]
     assert not any(r["armed"] for r in after), "armed again after Stop"
     assert max(r["pump"] for r in after) == 0.0, "the pump ran after Stop"
-    assert {r["uploads"] for r in after} == {first["uploads"]}, "a mission reached it after Stop"
+    assert {r["uploads"] for r in after} == {held}, "a mission reached it after Stop"
     moved = max(math.hypot(r["north"] - first["north"], r["east"] - first["east"]) for r in after)
     assert moved < 1.0, f"the rover moved {moved:.2f} m after Stop"
     assert first["speed"] < 0.1, "Stop answered before the rover stood still"
@@ -342,3 +344,18 @@ def test_a_vehicle_lost_at_a_stop_ends_the_mission_after_the_lost_timeout(
     lost = re.fullmatch(r"no message from the rover for (\d+) s", done["reason"])
     assert lost is not None and int(lost.group(1)) >= 6, done["reason"]
     assert done["cruise_id"] is not None
+
+
+def test_stop_during_the_next_parts_upload_cancels_it(stack: dict[str, Any]) -> None:
+    """A slow link (each item asked for 0.3 s after the last): Stop while the next part
+    is being uploaded cancels the upload (the vehicle keeps the part it held) and the
+    rover stays stopped."""
+    api: httpx.Client = stack["api"]
+    record = stack["data"] / "record-uploading.jsonl"
+    args = rover_args(stack["data"], "--slow-upload", "0.3", "--record", str(record))
+    with sim_rover(*args, speedup=4, port=stack["port"]):
+        wait_for(lambda: connected(api), 20, "the rover link")
+        mission = upload_round(api, stack["plan"])
+        assert api.post(f"/api/missions/{mission['id']}/start").status_code == 200
+        wait_for(lambda: phase(api, "advancing"), 120, "the next part's upload", every=0.05)
+        assert_stays_stopped(api, mission, record)

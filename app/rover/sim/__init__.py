@@ -82,6 +82,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         default=0,
         help="refuse N arm requests at every arming, as PX4 does while a health check fails",
     )
+    parser.add_argument(
+        "--slow-upload",
+        type=float,
+        default=0.0,
+        help="seconds before each uploaded item is asked for (a slow link; default 0)",
+    )
     parser.add_argument("--no-sensor", action="store_true", help="carry no drought sensor")
     parser.add_argument("--truth-map", help="field map whose drought truth the sensor reads")
     parser.add_argument(
@@ -117,6 +123,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             args.miss_stop,
             args.stall_after,
             args.deny_arming,
+            args.slow_upload,
         ),
         truth=truth,
         sensor=not args.no_sensor,

@@ -63,6 +63,8 @@ class Faults:
     #: arm requests refused at every arming (the first, and each after a disarm), as
     #: PX4 refuses them while a health check fails
     deny_arming: int = 0
+    #: seconds before each item of an upload is asked for (a slow radio link)
+    slow_upload: float = 0.0
 
 
 ARMING_DENIED = "Arming denied: Resolve system health failures first"  # PX4's words
@@ -110,6 +112,7 @@ class SimRover:
         self.mode = "HOLD"
         self.uploads = 0  # missions stored (a test's witness that nothing more reached it)
         self.denials = 0  # arm requests refused (`Faults.deny_arming`)
+        self._later: list[tuple[float, tuple[int, int], int]] = []  # slow item requests
         self._record = open(record, "a", buffering=1) if record else None  # noqa: SIM115
         self._upload: list[dict[str, Any]] | None = None
         self._upload_count = 0
@@ -222,6 +225,10 @@ class SimRover:
                 self._request(src, 0)
         elif name == "MISSION_ITEM_INT" and self._upload is not None:
             self._on_item(src, f)
+        elif name == "MISSION_ACK" and self._upload is not None:
+            # The ground station cancelled its upload: PX4 keeps the mission it held.
+            log.info("upload cancelled by the ground station (%s)", f.get("type"))
+            self._upload = None
         elif name == "MISSION_REQUEST_LIST":
             self._send(
                 "MISSION_COUNT",
@@ -275,6 +282,14 @@ class SimRover:
         )
 
     def _request(self, src: tuple[int, int], seq: int) -> None:
+        if self.faults.slow_upload > 0:
+            self._later.append((time.monotonic() + self.faults.slow_upload, src, seq))
+            return
+        self._ask(src, seq)
+
+    def _ask(self, src: tuple[int, int], seq: int) -> None:
+        if self._upload is None:
+            return  # cancelled meanwhile
         self._send(
             "MISSION_REQUEST_INT",
             src,
@@ -541,6 +556,11 @@ class SimRover:
             except queue.Empty:
                 pass
             now = time.monotonic()
+            due = [x for x in self._later if x[0] <= now]
+            if due:
+                self._later = [x for x in self._later if x[0] > now]
+                for _, src, seq in due:
+                    self._ask(src, seq)
             if now < next_tick:  # messages first, but never at the cost of the clock
                 continue
             next_tick = now + tick_s
