@@ -313,6 +313,7 @@ def test_a_server_killed_during_a_spray_stop_resumes_it_without_watering_twice(
     finally:
         server.stop()
     pumped = pump_seconds_at_stop(record_of(record), since=began)
+    print(f"\npump at the stop: {pumped:.1f} s of {stop['seconds']:.1f} s planned")
     assert pumped == pytest.approx(stop["seconds"], rel=0.10), (pumped, stop["seconds"])
 
 
