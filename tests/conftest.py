@@ -26,10 +26,10 @@ def pytest_unconfigure(config: pytest.Config) -> None:
 
 
 def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
-    """Modules with the most slow tests (PX4's weighing most) first, each module's tests kept together and in
-    order: the workers (`make test` runs two, a module in one, in this order) take the
-    long ones on while the quick ones fill the gaps, rather than one worker finishing a
-    long module alone at the end."""
+    """Modules with the most slow tests (PX4's weighing most) first, each module's tests
+    kept together and in order: the workers (`make test` runs two, a module in one, in
+    this order) take the long ones on while the quick ones fill the gaps, rather than
+    one worker finishing a long module alone at the end."""
     slow = Counter(item.path for item in items if item.get_closest_marker("slow"))
     # A PX4 test drives a real-time rover for a minute or more: it weighs as much as
     # eight of the others (the two PX4 modules took 3 min each, started last when
