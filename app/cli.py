@@ -19,6 +19,7 @@ from pydantic import ValidationError
 from app.limits import LIMITS, random_seed
 from planner import Cell, ColonyParams, FieldGrid, PlannerError, PlanParams, drought_truth, plan
 from planner.maps import BENCHMARK_MAPS, FARM_MAPS, bundled_map, bundled_maps, generate
+from planner.season import ALGORITHMS as SEASON_ROUTINES
 
 
 class UsageError(Exception):
@@ -106,14 +107,19 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--size", type=_cell, help="grid ROWS,COLS an image is scaled to")
     p.add_argument("--json", action="store_true", help="print one JSON object")
 
-    m = sub.add_parser("simulate", help="a season on a map: Bayesian colony against baselines")
+    m = sub.add_parser(
+        "simulate", help="a season on a map: FieldAnt's irrigation day against the baselines"
+    )
     m.add_argument("map", help="a map file, a bundled map or a generated family (as plan)")
     m.add_argument("--days", type=_bounded(1, 365), default=30, help="days (default 30)")
     m.add_argument(
         "--algorithm",
-        choices=["bayes", "classic", "uniform", "none"],
+        choices=list(SEASON_ROUTINES),
         action="append",
-        help="simulate this one (repeat for more; default all four, same weather)",
+        help="simulate this routine (repeat for more; default day, uniform, full, none, "
+        "classic and oracle, on the same weather): day = FieldAnt's irrigation day, "
+        "uniform = the farmer's ET replacement, full = a full root zone daily, oracle = "
+        "knows the truth, bayes/classic = one colony cruise a day start to target",
     )
     m.add_argument("--seed", type=_bounded(0, LIMITS.seed), default=0, help="default 0")
     m.add_argument(
@@ -125,13 +131,20 @@ def build_parser() -> argparse.ArgumentParser:
     m.add_argument(
         "--probes",
         type=_bounded(0, 10_000),
-        default=0,
-        help="fixed probes on crop cells, each read every morning (default 0)",
+        default=10,
+        help="fixed probes on crop cells, each read every morning (default 10)",
     )
     m.add_argument("--start", type=_cell, help="start cell ROW,COL (default: the map's S)")
     m.add_argument("--target", type=_cell, help="target cell ROW,COL (default: the map's T)")
-    m.add_argument("--ants", type=_bounded(1, LIMITS.ants), default=100)
-    m.add_argument("--iterations", type=_bounded(1, LIMITS.iterations), default=100)
+    m.add_argument(
+        "--ants", type=_bounded(1, LIMITS.ants), default=30, help="ants a cruise (default 30)"
+    )
+    m.add_argument(
+        "--iterations",
+        type=_bounded(1, LIMITS.iterations),
+        default=30,
+        help="colony iterations a cruise (default 30)",
+    )
     m.add_argument("--cell-size", type=_positive_float, help="cell edge in metres")
     m.add_argument("--size", type=_cell, help="grid ROWS,COLS an image is scaled to")
     m.add_argument("--json", action="store_true", help="print one JSON object")
@@ -252,7 +265,8 @@ def _simulate(args: argparse.Namespace) -> int:
         probes=args.probes,
     )
     name = field.name or args.map
-    print(render(name, runs, as_json=args.json, seed=args.seed))
+    crop_cells = int(field.crop.sum())
+    print(render(name, runs, as_json=args.json, seed=args.seed, crop_cells=crop_cells))
     if args.plots is not None:
         for path in write_plots(runs, args.plots, name):
             print(f"wrote {path}", file=sys.stderr)

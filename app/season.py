@@ -1,6 +1,7 @@
-"""``fieldant simulate``: a season on one field, the Bayesian colony against its baselines.
+"""``fieldant simulate``: a season on one field, FieldAnt's irrigation day against the
+farmer's schedule and the other baselines.
 
-Runs `planner.season.simulate_season` for each algorithm on the same truth and weather
+Runs `planner.season.simulate_season` for each routine on the same soils and weather
 (one seed), the colonies' cruises planned only or driven by the simulated rover
 (`SimulatedRover`), prints a table of totals (or one JSON object) and, with ``--plots DIR``,
 writes PNG plots of the daily series (matplotlib, no display needed).
@@ -9,6 +10,7 @@ writes PNG plots of the daily series (matplotlib, no display needed).
 from __future__ import annotations
 
 import json
+import textwrap
 from collections.abc import Callable
 from dataclasses import asdict
 from pathlib import Path
@@ -26,13 +28,15 @@ from planner.season import (
 )
 from planner.vehicle import Vehicle
 
-ALGORITHMS: tuple[SeasonAlgorithm, ...] = ("bayes", "classic", "uniform", "none")
+#: what ``fieldant simulate`` runs unless told: FieldAnt's routine and every baseline
+ALGORITHMS: tuple[SeasonAlgorithm, ...] = ("day", "uniform", "full", "none", "classic", "oracle")
 
 
 def totals(days: list[SeasonDay]) -> dict[str, float]:
     return {
         "stressed_cell_days": sum(d.stressed for d in days),
         "litres": round(sum(d.litres for d in days), 3),
+        "drained_litres": round(sum(d.drained for d in days), 3),
         "km": round(sum(d.metres for d in days) / 1000, 4),
         "refills": sum(d.refills for d in days),
         "mean_coverage": round(sum(d.coverage for d in days) / len(days), 4),
@@ -82,7 +86,7 @@ def run_season(
     seed: int,
     colony: ColonyParams,
     rover: Literal["none", "sim"] = "none",
-    probes: int = 0,
+    probes: int = 10,
     callback: Callable[[str, SeasonDay], bool | None] | None = None,
 ) -> dict[str, list[SeasonDay]]:
     """Each algorithm's season on the same truth and weather; with ``rover="sim"`` the
@@ -143,7 +147,14 @@ def write_plots(runs: dict[str, list[SeasonDay]], folder: Path, title: str) -> l
     return written
 
 
-def render(name: str, runs: dict[str, list[SeasonDay]], *, as_json: bool, seed: int) -> str:
+def render(
+    name: str,
+    runs: dict[str, list[SeasonDay]],
+    *,
+    as_json: bool,
+    seed: int,
+    crop_cells: int = 0,
+) -> str:
     """The season's totals as a table, or everything as one JSON object."""
     if as_json:
         return json.dumps(
@@ -159,12 +170,23 @@ def render(name: str, runs: dict[str, list[SeasonDay]], *, as_json: bool, seed: 
     days = len(next(iter(runs.values())))
     lines = [
         f"{name}: {days} days, seed {seed}",
-        f"{'algorithm':10} {'stressed cell-days':>18} {'litres':>10} {'km':>7} {'refills':>8}",
+        f"{'routine':10} {'stressed cell-days':>18} {'share':>7} {'litres':>10} {'drained':>9} "
+        f"{'vs uniform':>10} {'km':>7} {'refills':>8}",
     ]
+    farmer = totals(runs["uniform"])["litres"] if "uniform" in runs else None
     for a, series in runs.items():
         t = totals(series)
+        share = t["stressed_cell_days"] / max(crop_cells * days, 1)
+        versus = f"{t['litres'] / farmer - 1:+.0%}" if farmer else "-"
         lines.append(
-            f"{a:10} {t['stressed_cell_days']:>18} {t['litres']:>10.0f} {t['km']:>7.2f} "
-            f"{t['refills']:>8}"
+            f"{a:10} {t['stressed_cell_days']:>18} {share:>7.1%} {t['litres']:>10.0f} "
+            f"{t['drained_litres']:>9.0f} {versus:>10} {t['km']:>7.2f} {t['refills']:>8}"
         )
+    lines += textwrap.wrap(
+        "stressed cell-days: crop cells drier than the soil's stress threshold at a day's "
+        "end, summed over the days (share: of all crop cell-days); drained: litres given "
+        "past field capacity; vs uniform: litres against the farmer's schedule (every crop "
+        "cell the field's crop ET less yesterday's rain, daily)",
+        width=88,
+    )
     return "\n".join(lines)

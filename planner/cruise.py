@@ -104,6 +104,9 @@ class FieldState:
     measured: FloatGrid
     loss_unexplored: float = 1.0
     measured_age_days: FloatGrid | None = None
+    #: the drought each cell is watered for, when the field's water balance gives it
+    #: (`planner.balance`); None: the readings' best estimate (`estimate`)
+    dose: FloatGrid | None = None
 
     def estimate(self, field: FieldGrid, params: EstimateParams | None = None) -> DroughtEstimate:
         """The best estimate of each cell's drought (`planner.estimate`), for the dose."""
@@ -315,7 +318,9 @@ def after_cruise(
     loss = state.loss_unexplored
     if (field.crop & (visits == 0)).any():
         loss = max(loss * params.risk_decay, params.risk_floor)
-    return FieldState(visits, measured, loss, age)
+    # A watered cell's deficit was refilled: a later round of the same plan gives it none.
+    dose = None if state.dose is None else np.where(sprayed, 0.0, state.dose)
+    return FieldState(visits, measured, loss, age, dose)
 
 
 def plan(
@@ -468,9 +473,10 @@ def plan(
             readings[colony.path[:, 0], colony.path[:, 1]] = truth[
                 colony.path[:, 0], colony.path[:, 1]
             ]
-        # The ants chose the route by the maximum-risk D; the dose follows the best estimate.
+        # The ants chose the route by the maximum-risk D; the dose follows the best
+        # estimate, or the water balance where the field has one.
         estimate = state.estimate(field, p.estimate)
-        dose = estimate.dose
+        dose = estimate.dose if state.dose is None else state.dose
         back = shortest_path(field, there, here)[1] if p.continuation == "return" else None
         water = _water(field, colony.path, dose, p, back=back)
         crop_d = float(estimate.mean[crop].sum())

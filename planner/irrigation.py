@@ -90,6 +90,8 @@ class IrrigationPlan:
     refills: int
     shortfall_litres: float
     speed: float
+    #: the litres each cell gets (the field's shape; None for plans stored before it)
+    cell_litres: NDArray[np.float64] | None = None
 
     @property
     def total_litres(self) -> float:
@@ -266,6 +268,7 @@ def irrigation_plan(
     out_litres: list[float] = []
     out_action: list[int] = []
     tank, refills, shortfall = p.tank_litres, 0, 0.0
+    short = np.zeros(len(path))  # litres each step could not give (no water in reach)
     for k in range(len(path)):
         here = int(path[k, 0] * cols + path[k, 1])
         left = float(need[k])
@@ -301,6 +304,7 @@ def irrigation_plan(
             refills += 1
         sprayed = min(left, tank)
         shortfall += left - sprayed
+        short[k] = left - sprayed
         tank -= sprayed
         out_cells.append(here)
         out_litres.append(sprayed)
@@ -320,6 +324,10 @@ def irrigation_plan(
     flow = np.nan_to_num(flow, nan=0.0, posinf=1.0)
     dwell = np.maximum(litres - on_the_move * flow, 0.0) / p.pump_l_per_s
     dwell = np.where(action == REFILL, p.refill_seconds, np.where(litres > 0, dwell, 0.0))
+    # Each cell's litres: its dose, less its step's share of what the tank could not give.
+    given = np.where(need > 0, 1.0 - short / np.maximum(need, 1e-12), 0.0)
+    cell_litres = np.zeros(rows * cols)
+    cell_litres[cells] = volume * given[first]
     return IrrigationPlan(
         cells=grid_cells,
         metres=np.cumsum(step_m),
@@ -331,4 +339,5 @@ def irrigation_plan(
         refills=refills,
         shortfall_litres=shortfall,
         speed=p.speed,
+        cell_litres=cell_litres.reshape(rows, cols),
     )

@@ -119,7 +119,7 @@ def test_simulate_a_season_against_its_baselines(tmp_path: Path) -> None:
         "--iterations",
         "5",
         "--algorithm",
-        "bayes",
+        "day",
         "--algorithm",
         "none",
         "--json",
@@ -128,15 +128,20 @@ def test_simulate_a_season_against_its_baselines(tmp_path: Path) -> None:
     )
     assert done.returncode == 0, done.stderr
     body = json.loads(done.stdout)
-    assert set(body["algorithms"]) == {"bayes", "none"}
-    bayes, none = (body["algorithms"][a] for a in ("bayes", "none"))
-    assert len(bayes["days"]) == 4 and none["totals"]["litres"] == 0
-    assert bayes["totals"]["litres"] > 0 and bayes["totals"]["km"] > 0
-    assert bayes["totals"]["stressed_cell_days"] <= none["totals"]["stressed_cell_days"]
+    assert set(body["algorithms"]) == {"day", "none"}
+    day, none = (body["algorithms"][a] for a in ("day", "none"))
+    assert len(day["days"]) == 4 and none["totals"]["litres"] == 0
+    assert day["totals"]["litres"] > 0 and day["totals"]["km"] > 0
+    assert day["totals"]["stressed_cell_days"] <= none["totals"]["stressed_cell_days"]
     for name in ("stressed", "litres", "metres", "coverage"):
         assert (tmp_path / f"{name}.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    table = fieldant("simulate", "farm", "--days", "2", "--algorithm", "uniform")
+    table = fieldant(
+        "simulate", "farm", "--days", "2", "--algorithm", "uniform", "--algorithm", "full"
+    )
     assert table.returncode == 0 and "stressed cell-days" in table.stdout
+    uniform, full = (line.split() for line in table.stdout.splitlines()[2:4])
+    assert uniform[0] == "uniform" and uniform[5] == "+0%" and full[5].startswith("+")
+    assert "stressed cell-days: crop cells drier than" in table.stdout
     refused = fieldant("simulate", "farm", "--rover", "boat")
     assert refused.returncode == 2 and "invalid choice: 'boat'" in refused.stderr
     assert len(refused.stderr.splitlines()) == 1

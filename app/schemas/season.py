@@ -1,4 +1,4 @@
-"""Seasons: a simulated season on a field, the Bayesian colony against its baselines."""
+"""Seasons: a simulated season on a field, FieldAnt's irrigation day against baselines."""
 
 from __future__ import annotations
 
@@ -12,29 +12,38 @@ from app.schemas.common import Cell, Number, Read, Strict
 from app.schemas.job import JobRead
 from app.schemas.plan import ColonySettings
 
-SeasonAlgorithmName = Literal["bayes", "classic", "uniform", "none"]
+#: `planner.season.ALGORITHMS`: day = FieldAnt's irrigation day, uniform = the farmer's
+#: ET replacement, full = a full root zone daily, none, oracle = knows the truth,
+#: bayes / classic = one colony cruise a day from start to target
+SeasonAlgorithmName = Literal["day", "bayes", "classic", "uniform", "full", "none", "oracle"]
 
 
 class SeasonCreate(Strict):
-    """A season of ``days`` days on the field's map, one cruise a day from ``start`` to
-    ``target`` for each algorithm, on the same simulated drought and weather
-    (`planner.season`): not the field's readings, a truth drawn from ``seed``."""
+    """A season of ``days`` days on the field's map for each routine, on the same simulated
+    soils and weather (`planner.season`): not the field's readings, a truth drawn from
+    ``seed``. The irrigation day (``day``) sets off from ``start``; the one-cruise colonies
+    (``bayes``, ``classic``) drive ``start`` to ``target`` every day."""
 
     start: Cell
     target: Cell
     days: Annotated[int, Number, Field(ge=1, le=365)] = 30
     algorithms: list[SeasonAlgorithmName] = Field(
-        default=["bayes", "classic", "uniform", "none"], min_length=1, max_length=4
+        default=["day", "uniform", "full", "none", "classic", "oracle"],
+        min_length=1,
+        max_length=7,
     )
     seed: Annotated[
         int | None,
         Number,
         Field(ge=0, le=LIMITS.seed, description="null or absent: a random one, reported"),
     ] = None
-    colony: ColonySettings = ColonySettings()
+    colony: ColonySettings = Field(
+        default=ColonySettings(ants=30, iterations=30),
+        description="the colony of every cruise (an irrigation day drives several a day)",
+    )
     probes: Annotated[
         int, Number, Field(ge=0, le=10_000, description="fixed probes on crop cells, read daily")
-    ] = 0
+    ] = 10
     rover: Literal["none", "sim"] = Field(
         default="none",
         description="'none': the colonies' cruises water as planned; 'sim': each is driven by "
@@ -50,8 +59,9 @@ class SeasonCreate(Strict):
 
 
 class SeasonDayRead(Read):
-    """One simulated day: crop cells above the stress threshold at its end, the cruise's
-    litres, metres and refills, the share of crop it watered, and whether it rained."""
+    """One simulated day: crop cells above the stress threshold at its end, the day's
+    litres (and of them, those that drained past field capacity), metres and refills,
+    the share of crop it watered, and whether it rained."""
 
     day: int
     stressed: int
@@ -60,11 +70,13 @@ class SeasonDayRead(Read):
     refills: int
     coverage: float
     rain: bool
+    drained: float = 0.0
 
 
 class SeasonTotals(Read):
     stressed_cell_days: int
     litres: float
+    drained_litres: float = 0.0
     km: float
     refills: int
     mean_coverage: float

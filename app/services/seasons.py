@@ -19,7 +19,9 @@ from app.services.fields import grid_of
 from planner import require_reachable
 from planner.season import SeasonDay
 
-COLONY_ALGORITHMS = ("bayes", "classic")
+#: colony cruises a day, for the work estimate: an irrigation day drives one into each
+#: region of needy crop (about ten on the bundled farms), the one-cruise colonies one
+CRUISES_A_DAY = {"day": 10, "bayes": 1, "classic": 1}
 
 
 def create(
@@ -32,12 +34,12 @@ def create(
     if start == target:
         raise InvalidInput(f"start and target are the same cell {start}")
     require_reachable(grid, start, target)
-    planned = sum(a in COLONY_ALGORITHMS for a in data.algorithms) * data.days
+    planned = sum(CRUISES_A_DAY.get(a, 0) for a in data.algorithms) * data.days
     work = int(grid.traversable.sum()) * data.colony.ants * data.colony.iterations * planned
     if work > settings.max_plan_work:
         raise InvalidInput(
             f"this season is {work:.2g} units of work (drivable cells x ants x iterations x "
-            f"days x colony algorithms), over the server's limit of "
+            f"days x colony cruises a day), over the server's limit of "
             f"{settings.max_plan_work:.2g}: use fewer days, ants or iterations"
         )
     request = data.model_dump(mode="json")

@@ -55,7 +55,10 @@ export function sensorChart(element, readings) {
 
 /** One series per algorithm of a simulated season: `key` of each day. */
 export function seasonChart(element, runs, key, title, names) {
-  const colours = { bayes: "#d6139b", classic: "#1e5bb3", uniform: "#8b4513", none: "#555555" };
+  const colours = {
+    day: "#1a7f37", bayes: "#d6139b", classic: "#1e5bb3", uniform: "#8b4513", full: "#c9a227", none: "#555555",
+    oracle: "#7a7a7a",
+  };
   const days = runs[0].days.map((d) => d.day);
   return place(element, {
     title: `${title} a day`,

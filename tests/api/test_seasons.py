@@ -30,31 +30,34 @@ def test_a_season_runs_as_a_job_and_gives_each_algorithm_its_days(client: TestCl
     season = response.json()
     assert response.headers["Location"] == f"/api/seasons/{season['id']}"
     assert season["runs"] is None and season["job"]["season_id"] == season["id"]
-    assert season["job"]["plan_id"] is None and season["job"]["total"] == 5 * 4
+    assert season["job"]["plan_id"] is None and season["job"]["total"] == 5 * 6
     job = wait_job(client, season["job"]["id"])
     assert job["state"] == "done", job
     season = client.get(f"/api/seasons/{season['id']}").json()
     runs = {run["algorithm"]: run for run in season["runs"]}
-    assert list(runs) == ["bayes", "classic", "uniform", "none"]  # as asked (the default)
+    # as asked (the default): FieldAnt's day and every baseline
+    assert list(runs) == ["day", "uniform", "full", "none", "classic", "oracle"]
     for run in runs.values():
         assert [d["day"] for d in run["days"]] == [1, 2, 3, 4, 5]
         t = run["totals"]
         assert t["stressed_cell_days"] == sum(d["stressed"] for d in run["days"])
         assert t["litres"] == pytest.approx(sum(d["litres"] for d in run["days"]), abs=1e-3)
     assert runs["none"]["totals"]["litres"] == 0
-    assert runs["uniform"]["totals"]["litres"] > runs["bayes"]["totals"]["litres"] > 0
+    assert runs["full"]["totals"]["litres"] > runs["uniform"]["totals"]["litres"] > 0
+    assert runs["oracle"]["totals"]["stressed_cell_days"] == 0
+    assert runs["day"]["totals"]["litres"] > 0
     # The same season as the planner's own, on the field's map with the stated seed.
     colony = ColonyParams(**{**ColonyParams().__dict__, "ants": 10, "iterations": 10})
     own = simulate_season(
         parse_text("\n".join(FARM)),
         (0, 2),
         (6, 11),
-        algorithm="bayes",
-        params=SeasonParams(days=5),
+        algorithm="day",
+        params=SeasonParams(days=5, probes=10),
         plan_params=PlanParams(colony=colony),
         seed=7,
     )
-    for got, expected in zip(runs["bayes"]["days"], own, strict=True):
+    for got, expected in zip(runs["day"]["days"], own, strict=True):
         assert got == pytest.approx(asdict(expected))
     listed = client.get(f"/api/fields/{f['id']}/seasons").json()
     assert [s["id"] for s in listed] == [season["id"]] and listed[0]["runs"] is not None

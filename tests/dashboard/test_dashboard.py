@@ -465,23 +465,20 @@ def test_a_campaign_from_the_rover_panel(page: Any, stack: dict[str, Any], tmp_p
 
 
 def test_a_season_from_the_results_panel(page: Any, stack: dict[str, Any], tmp_path: Path) -> None:
-    """The season simulator with the plan form's ends and colony: progress, then each
-    algorithm's totals as the API has them and a chart a day; shown again after a reload."""
+    """The season simulator with the plan form's ends: progress, then each routine's
+    totals as the API has them (litres against the farmer's schedule) and a chart a day."""
     page.goto("/")
     upload_field(page, tmp_path, "Season plot")
     click_cell(page, *START)
     click_cell(page, *TARGET)
-    page.click("#plan-form summary")
-    page.fill("#plan-form input[name=ants]", "10")
-    page.fill("#plan-form input[name=iterations]", "10")
     page.click("#season-panel summary")
     page.fill("#season-form input[name=days]", "4")
     page.fill("#season-form input[name=season_seed]", "5")
     page.click("#season-form button[type=submit]")
     page.wait_for_function(
-        "document.querySelectorAll('#season-totals tr').length === 5", timeout=120_000
+        "document.querySelectorAll('#season-totals tr').length === 7", timeout=120_000
     )
-    assert "done, 16 of 16 simulated days" in page.text_content("#season-state")
+    assert "done, 24 of 24 simulated days" in page.text_content("#season-state")
     assert page.text_content("#season-error") == ""
     field_id = page.evaluate("document.querySelector('#field-list [aria-current=true]').dataset.id")
     (season,) = httpx.get(f"{stack['url']}/api/fields/{field_id}/seasons").json()
@@ -490,13 +487,19 @@ def test_a_season_from_the_results_panel(page: Any, stack: dict[str, Any], tmp_p
     rows = page.eval_on_selector_all(
         "#season-totals tr", "rows => rows.slice(1).map(r => [...r.cells].map(c => c.textContent))"
     )
-    expected = [
-        ["Bayesian colony", "classic colony", "every crop cell", "no water"][k] for k in range(4)
+    assert [r[0] for r in rows] == [
+        "FieldAnt's irrigation day",
+        "farmer's schedule (ET replacement)",
+        "full root zone daily",
+        "no water",
+        "classic colony",
+        "oracle (knows the soils)",
     ]
-    assert [r[0] for r in rows] == expected
+    farmer = season["runs"][1]["totals"]["litres"]
     for row, run in zip(rows, season["runs"], strict=True):
         assert row[1] == str(run["totals"]["stressed_cell_days"])
         assert row[2] == f"{run['totals']['litres']:.0f}"
+        assert row[3] == f"{round(100 * (run['totals']['litres'] / farmer - 1))} %"
     page.wait_for_selector("#season-stressed canvas")
     for series in ("litres", "metres", "coverage"):
         page.wait_for_selector(f"#season-{series} canvas")
@@ -508,7 +511,7 @@ def test_a_season_from_the_results_panel(page: Any, stack: dict[str, Any], tmp_p
         "document.getElementById('field-title').textContent.startsWith('Season plot')"
     )
     page.click("#season-panel summary")
-    page.wait_for_function("document.querySelectorAll('#season-totals tr').length === 5")
+    page.wait_for_function("document.querySelectorAll('#season-totals tr').length === 7")
     assert f"Season #{season['id']}" in page.text_content("#season-totals caption")
 
 

@@ -1,12 +1,16 @@
 // The season simulator: a month (or more) of simulated days on the selected field's map,
-// one cruise a day with the plan form's start, target and colony, the Bayesian colony
-// against the classic one, watering every crop cell every day, and not watering at all.
+// FieldAnt's irrigation day (from the plan form's start) against the farmer's uniform ET
+// replacement, a full root zone every day, no water, the classic colony (start to target)
+// and an oracle that knows the soils (what is possible).
 import { api, say } from "../api.js";
 import { seasonChart } from "../charts.js";
 import { $, ask, ENDED, on, state } from "../store.js";
 import { planRequest } from "./planning.js";
 
-const NAMES = { bayes: "Bayesian colony", classic: "classic colony", uniform: "every crop cell", none: "no water" };
+const NAMES = {
+  day: "FieldAnt's irrigation day", uniform: "farmer's schedule (ET replacement)", full: "full root zone daily",
+  none: "no water", classic: "classic colony", bayes: "one Bayesian cruise a day", oracle: "oracle (knows the soils)",
+};
 let source = null;
 
 async function submit(e) {
@@ -16,8 +20,7 @@ async function submit(e) {
   try {
     if (!state.field) throw new Error("Select or upload a field first.");
     const plan = planRequest($("plan-form").elements);
-    const body = { start: plan.start, target: plan.target, colony: plan.colony, days: Number(f.days.value),
-                   rover: f.rover.value };
+    const body = { start: plan.start, target: plan.target, days: Number(f.days.value), rover: f.rover.value };
     if (f.season_seed.value) body.seed = Number(f.season_seed.value);
     watch(await api(`/fields/${state.field.id}/seasons`, { method: "POST", json: body }));
   } catch (err) {
@@ -55,17 +58,23 @@ function render(season) {
   table.textContent = "";
   if (!season || !season.runs) return;
   const head = table.insertRow();
-  for (const h of ["", "stressed cell-days", "litres", "km driven", "refills"]) {
+  const farmer = season.runs.find((r) => r.algorithm === "uniform");
+  for (const h of ["", "stressed cell-days", "litres", "vs farmer", "drained L", "km driven", "refills"]) {
     head.append(Object.assign(document.createElement("th"), { textContent: h }));
   }
   for (const run of season.runs) {
     const t = run.totals, row = table.insertRow();
-    for (const v of [NAMES[run.algorithm], t.stressed_cell_days, t.litres.toFixed(0), t.km.toFixed(2), t.refills]) {
+    const versus = farmer && farmer.totals.litres > 0
+      ? `${Math.round(100 * (t.litres / farmer.totals.litres - 1))} %` : "";
+    for (const v of [NAMES[run.algorithm], t.stressed_cell_days, t.litres.toFixed(0), versus,
+      t.drained_litres.toFixed(0), t.km.toFixed(2), t.refills]) {
       row.insertCell().textContent = v;
     }
   }
-  table.createCaption().textContent = `Season #${season.id}: ${season.days} days from (${season.start}) to ` +
-    `(${season.target}), seed ${season.seed}. A stressed cell-day is a crop cell drier than 0.7 at a day's end.`;
+  table.createCaption().textContent = `Season #${season.id}: ${season.days} days from (${season.start}), ` +
+    `${season.probes} probes, seed ${season.seed}. A stressed cell-day is a crop cell past its soil's stress ` +
+    `threshold at a day's end; "vs farmer" is litres against the uniform ET replacement; drained is water ` +
+    `given past field capacity.`;
   seasonChart($("season-stressed"), season.runs, "stressed", "Stressed crop cells", NAMES);
   seasonChart($("season-litres"), season.runs, "litres", "Litres", NAMES);
   seasonChart($("season-metres"), season.runs, "metres", "Metres driven", NAMES);
