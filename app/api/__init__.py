@@ -3,6 +3,7 @@
 from fastapi import APIRouter
 
 from app.api import (
+    balance,
     campaigns,
     config,
     cruises,
@@ -27,6 +28,7 @@ for module in (
     missions,
     rover,
     water,
+    balance,
     campaigns,
     seasons,
     token,

@@ -8,15 +8,18 @@ from app.models.mission import Mission, MissionSample
 from app.models.plan import Plan
 from app.models.reading import Reading
 from app.models.season import Season
+from app.models.weather import HandWater, WeatherDay
 
 __all__ = [
     "Campaign",
     "Cruise",
     "Field",
+    "HandWater",
     "Job",
     "Mission",
     "MissionSample",
     "Plan",
     "Reading",
     "Season",
+    "WeatherDay",
 ]

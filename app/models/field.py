@@ -24,8 +24,20 @@ class Field(Base):
     rotation: Mapped[float] = mapped_column(Float, default=0.0)
     field_capacity: Mapped[float] = mapped_column(Float, default=35.0)
     wilting_point: Mapped[float] = mapped_column(Float, default=12.0)
-    #: drought index the soil gains a day without water: ages readings for the dose
+    #: drought index the soil gains a day without water: ages readings for the dose, and
+    #: the water balance's crop water use on days without weather (`services.balance`)
     dry_rate_per_day: Mapped[float] = mapped_column(Float, default=0.05, server_default="0.05")
+    #: FAO-56's root zone (`planner.balance.SoilWater`): total available water in mm (a
+    #: unit of drought takes ``taw_mm / irrigation_efficiency`` litres a square metre),
+    #: the root depth it was computed from (null: given as such), the crop coefficient
+    #: and the drought index where stress begins
+    taw_mm: Mapped[float] = mapped_column(Float, default=1.0, server_default="1.0")
+    root_depth_m: Mapped[float | None] = mapped_column(Float, nullable=True)
+    crop_kc: Mapped[float] = mapped_column(Float, default=1.0, server_default="1.0")
+    stress_p: Mapped[float] = mapped_column(Float, default=0.5, server_default="0.5")
+    irrigation_efficiency: Mapped[float] = mapped_column(
+        Float, default=1.0, server_default="1.0"
+    )
     #: counts edits of what plans depend on (cell size, corner, rotation, soil): a plan
     #: records the revision it was made for (`services.fields.update`)
     revision: Mapped[int] = mapped_column(Integer, default=1, server_default="1")

@@ -1,7 +1,7 @@
 from __future__ import annotations
 
 import re
-from datetime import UTC, datetime
+from datetime import UTC, date, datetime
 from typing import Annotated, Generic, TypeVar
 
 from pydantic import AfterValidator, AwareDatetime, BaseModel, BeforeValidator, ConfigDict, Field
@@ -54,6 +54,18 @@ def _iso_text(value: object) -> object:
     return value
 
 
+def _iso_day(value: object) -> object:
+    # As for times: pydantic would read 0 as 1970-01-01.
+    if isinstance(value, date):
+        return value
+    if not (isinstance(value, str) and re.fullmatch(r"\d{4}-\d{2}-\d{2}", value)):
+        raise ValueError("expected an ISO 8601 day, like 2026-06-01")
+    return value
+
+
+#: A calendar day (ISO 8601, ``2026-06-01``).
+Day = Annotated[date, BeforeValidator(_iso_day)]
+
 #: A point in time with its zone (ISO 8601), stored in UTC.
 Instant = Annotated[AwareDatetime, BeforeValidator(_iso_text), AfterValidator(_in_utc)]
 
@@ -72,6 +84,8 @@ Longitude = Annotated[float, Number, Field(ge=-180, le=180, description="degrees
 # read both alike.
 #: ``[row, col]``
 CellRow = Annotated[list[int], Field(min_length=2, max_length=2)]
+#: ``[row, col]`` in a request's list of cells
+CellItem = Annotated[list[CellIndex], Field(min_length=2, max_length=2)]
 #: ``[lat, lon]``
 LatLon = Annotated[list[float], Field(min_length=2, max_length=2)]
 #: ``[Unix time s, lat, lon, pump flow]``

@@ -28,6 +28,46 @@ DryRate = Annotated[
     Field(ge=0, le=1, description="drought index the soil gains a day without water"),
 ]
 
+TawMm = Annotated[
+    float,
+    Number,
+    Field(
+        gt=0,
+        le=10_000,
+        description="total available water of the root zone in mm (FAO-56's TAW): "
+        "a unit of drought takes taw_mm / irrigation_efficiency litres a square metre; "
+        "the default 1.0 is the paper's scale, which the default rover can keep",
+    ),
+]
+RootDepth = Annotated[
+    float,
+    Number,
+    Field(
+        gt=0,
+        le=10,
+        description="root depth in m: when given, taw_mm is computed from it, "
+        "field_capacity and wilting_point (FAO-56 eq. 82)",
+    ),
+]
+CropKc = Annotated[
+    float, Number, Field(ge=0, le=3, description="crop coefficient: crop ET = kc x ET0")
+]
+StressP = Annotated[
+    float,
+    Number,
+    Field(ge=0.05, le=0.95, description="drought index where water stress begins (FAO-56 p)"),
+]
+Efficiency = Annotated[
+    float,
+    Number,
+    Field(gt=0.05, le=1, description="share of the water given that reaches the roots"),
+]
+
+
+def taw_of(field_capacity: float, wilting_point: float, root_depth_m: float) -> float:
+    """FAO-56 eq. 82 with water contents in %: 1000 (FC - WP) / 100 x Zr mm."""
+    return round(10.0 * (field_capacity - wilting_point) * root_depth_m, 6)
+
 
 class FieldBase(Strict):
     name: Name
@@ -38,6 +78,11 @@ class FieldBase(Strict):
     field_capacity: Percent = 35.0
     wilting_point: Percent = 12.0
     dry_rate_per_day: DryRate = 0.05
+    taw_mm: TawMm = 1.0
+    root_depth_m: RootDepth | None = None
+    crop_kc: CropKc = 1.0
+    stress_p: StressP = 0.5
+    irrigation_efficiency: Efficiency = 1.0
 
     @model_validator(mode="after")
     def _soil(self) -> FieldBase:
@@ -46,6 +91,8 @@ class FieldBase(Strict):
                 f"wilting_point ({self.wilting_point}) must be below field_capacity "
                 f"({self.field_capacity})"
             )
+        if self.root_depth_m is not None:
+            self.taw_mm = taw_of(self.field_capacity, self.wilting_point, self.root_depth_m)
         return self
 
 
@@ -72,6 +119,11 @@ class FieldUpdate(Strict):
     rotation: Rotation | None = None
     field_capacity: Percent | None = None
     wilting_point: Percent | None = None
+    taw_mm: TawMm | None = None
+    root_depth_m: RootDepth | None = None
+    crop_kc: CropKc | None = None
+    stress_p: StressP | None = None
+    irrigation_efficiency: Efficiency | None = None
 
 
 class FieldRead(FieldBase):

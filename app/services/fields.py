@@ -15,7 +15,7 @@ from app.db import get_or_404
 from app.errors import Conflict, InvalidInput
 from app.limits import LIMITS
 from app.models import Field
-from app.schemas.field import FieldBase, FieldCreate
+from app.schemas.field import FieldBase, FieldCreate, taw_of
 from app.services import geojson
 from app.services.paging import Window, page
 from planner import TERRAIN_NAMES, FieldGrid, GeoReference, MapFormatError, load_map, parse_text
@@ -114,7 +114,21 @@ def count(*, session: Session) -> int:
 
 
 #: What plans depend on: editing any of these counts a field's revision up.
-REVISING = frozenset({"cell_size", "lat", "lon", "rotation", "field_capacity", "wilting_point"})
+REVISING = frozenset(
+    {
+        "cell_size",
+        "lat",
+        "lon",
+        "rotation",
+        "field_capacity",
+        "wilting_point",
+        "taw_mm",
+        "root_depth_m",
+        "crop_kc",
+        "stress_p",
+        "irrigation_efficiency",
+    }
+)
 
 
 def update(*, session: Session, field_id: int, changes: dict[str, Any]) -> Field:
@@ -134,6 +148,12 @@ def update(*, session: Session, field_id: int, changes: dict[str, Any]) -> Field
             f"wilting_point ({soil['wilting_point']}) must be below field_capacity "
             f"({soil['field_capacity']})"
         )
+    changes = dict(changes)
+    if "taw_mm" in changes and "root_depth_m" not in changes:
+        changes["root_depth_m"] = None  # given as such now
+    depth = changes.get("root_depth_m", field.root_depth_m)
+    if depth is not None:
+        changes["taw_mm"] = taw_of(soil["field_capacity"], soil["wilting_point"], depth)
     revised = any(k in REVISING and changes[k] != getattr(field, k) for k in changes)
     for key, value in changes.items():
         setattr(field, key, value)

@@ -20,7 +20,7 @@ from planner import IrrigationParams, PlanParams
 DRY = IrrigationParams().dry_threshold
 
 
-def _cell_litres(cruise: Cruise, shape: tuple[int, int]) -> NDArray[np.float64]:
+def cell_litres(cruise: Cruise, shape: tuple[int, int]) -> NDArray[np.float64]:
     grid = np.zeros(shape)
     per_cell = (cruise.extra or {}).get("litres_per_cell")
     if per_cell:
@@ -50,7 +50,7 @@ def report(
     served = np.zeros(grid.shape, dtype=bool)
     rows = []
     for cruise in session.scalars(stmt.order_by(Cruise.ended_at, Cruise.id)):
-        litres = _cell_litres(cruise, grid.shape)
+        litres = cell_litres(cruise, grid.shape)
         watered = litres > 0
         total += litres
         served |= watered & dry
