@@ -78,8 +78,8 @@ class PlanOptions(Strict):
 
 
 class PlanCreate(PlanOptions):
-    start: Cell
-    target: Cell
+    start: Cell | None = Field(default=None, description="absent: the field's S")
+    target: Cell | None = Field(default=None, description="absent: the field's T")
 
 
 class PlanStatus(StrEnum):

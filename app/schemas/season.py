@@ -24,8 +24,8 @@ class SeasonCreate(Strict):
     ``seed``. The irrigation day (``day``) sets off from ``start``; the one-cruise colonies
     (``bayes``, ``classic``) drive ``start`` to ``target`` every day."""
 
-    start: Cell
-    target: Cell
+    start: Cell | None = Field(default=None, description="absent: the field's S")
+    target: Cell | None = Field(default=None, description="absent: the field's T")
     days: Annotated[int, Number, Field(ge=1, le=365)] = 30
     algorithms: list[SeasonAlgorithmName] = Field(
         default=["day", "uniform", "full", "none", "classic", "oracle"],

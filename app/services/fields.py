@@ -18,7 +18,16 @@ from app.models import Field
 from app.schemas.field import FieldBase, FieldCreate, taw_of
 from app.services import geojson
 from app.services.paging import Window, page
-from planner import TERRAIN_NAMES, FieldGrid, GeoReference, MapFormatError, load_map, parse_text
+from planner import (
+    TERRAIN_NAMES,
+    Cell,
+    FieldGrid,
+    GeoReference,
+    MapFormatError,
+    load_map,
+    parse_text,
+    require_reachable,
+)
 
 MAX_SIDE = LIMITS.side
 
@@ -181,6 +190,30 @@ def delete(*, session: Session, field_id: int, confirm: bool) -> None:
 
 def grid_of(field: Field) -> FieldGrid:
     return parse_text(field.terrain, cell_size=field.cell_size, name=field.name)
+
+
+def route_ends(
+    field: Field, grid: FieldGrid, start: Cell | None, target: Cell | None
+) -> tuple[Cell, Cell]:
+    """A route's start and target as asked, else the field's S and T; checked: inside,
+    drivable, apart, and connected (a 422 now, not a failed job later)."""
+    ends = []
+    for name, asked, marked, mark in (
+        ("start", start, grid.start, "S"),
+        ("target", target, grid.target, "T"),
+    ):
+        cell = asked if asked is not None else marked
+        if cell is None:
+            raise InvalidInput(
+                f"{name}: none given, and field {field.id}'s map marks no {mark}: "
+                f"give the {name} cell, or mark {mark} on the map"
+            )
+        ends.append(grid.check_cell(cell, name))
+    first, last = ends
+    if first == last:
+        raise InvalidInput(f"start and target are the same cell {first}")
+    require_reachable(grid, first, last)
+    return first, last
 
 
 def georef_of(field: Field) -> GeoReference:

@@ -26,7 +26,7 @@ from app.schemas.plan import (
     RoundResult,
 )
 from app.services import jobs
-from app.services.fields import grid_of
+from app.services.fields import grid_of, route_ends
 from app.services.paging import Window, page
 from planner import (
     Cell,
@@ -35,7 +35,6 @@ from planner import (
     FieldGrid,
     IrrigationParams,
     PlanParams,
-    require_reachable,
 )
 
 
@@ -61,11 +60,7 @@ def check(*, field: Field, data: PlanCreate, settings: Settings) -> tuple[Cell, 
     """The request's start and target, once its cells, their connection and its size
     are checked (a 422 now, not a failed job later)."""
     grid = grid_of(field)
-    start = grid.check_cell(data.start, "start")
-    target = grid.check_cell(data.target, "target")
-    if start == target:
-        raise InvalidInput(f"start and target are the same cell {start}")
-    require_reachable(grid, start, target)
+    start, target = route_ends(field, grid, data.start, data.target)
     check_work(grid=grid, data=data, settings=settings)
     return start, target
 

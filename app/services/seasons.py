@@ -15,8 +15,7 @@ from app.models import Field, Job, Season
 from app.schemas.season import SeasonCreate
 from app.season import totals
 from app.services import jobs
-from app.services.fields import grid_of
-from planner import require_reachable
+from app.services.fields import grid_of, route_ends
 from planner.season import SeasonDay
 
 #: colony cruises a day, for the work estimate: an irrigation day drives one into each
@@ -29,11 +28,7 @@ def create(
 ) -> tuple[Season, Job]:
     """Check the request (its cells, their connection, its size), then queue it."""
     grid = grid_of(field)
-    start = grid.check_cell(data.start, "start")
-    target = grid.check_cell(data.target, "target")
-    if start == target:
-        raise InvalidInput(f"start and target are the same cell {start}")
-    require_reachable(grid, start, target)
+    start, target = route_ends(field, grid, data.start, data.target)
     planned = sum(CRUISES_A_DAY.get(a, 0) for a in data.algorithms) * data.days
     work = int(grid.traversable.sum()) * data.colony.ants * data.colony.iterations * planned
     if work > settings.max_plan_work:

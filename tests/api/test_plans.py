@@ -218,3 +218,22 @@ def test_continuing_rounds_come_back_or_drive_back(client: TestClient) -> None:
     assert back["path"][0] == [6, 11] and back["path"][-1] == [0, 2]
     home = results["return"]["results"][0]["irrigation"]
     assert [home[-1]["row"], home[-1]["col"]] == [0, 2] and home[-1]["action"] == "return"
+
+
+def test_a_plan_without_ends_drives_from_the_fields_s_to_its_t(client: TestClient) -> None:
+    marked = make_field(client, grid=["S.cccc", "..cccc", "..cccT"])
+    r = client.post(
+        f"/api/fields/{marked['id']}/plans", json={"colony": {"ants": 10, "iterations": 5}}
+    )
+    assert r.status_code == 202, r.text
+    assert (r.json()["start"], r.json()["target"]) == ([0, 0], [2, 5])
+    one = client.post(
+        f"/api/fields/{marked['id']}/plans",
+        json={"target": [0, 5], "colony": {"ants": 10, "iterations": 5}},
+    ).json()
+    assert (one["start"], one["target"]) == ([0, 0], [0, 5])  # the given end wins
+    bare = make_field(client)
+    r = client.post(f"/api/fields/{bare['id']}/plans", json={"target": [6, 11]})
+    assert r.status_code == 422
+    assert f"start: none given, and field {bare['id']}'s map marks no S" in r.json()["detail"]
+    assert client.get(f"/api/fields/{bare['id']}/plans").json()["items"] == []
