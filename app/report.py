@@ -5,6 +5,7 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from planner import ACTIONS, FieldGrid, GeoReference, PlanResult, RoundResult
 from planner.route import KINDS, Route
@@ -51,6 +52,15 @@ def drive_to_dict(
     }
 
 
+def _watered(cell_litres: NDArray[np.float64] | None) -> list[dict[str, Any]]:
+    if cell_litres is None:
+        return []
+    return [
+        {"row": int(r), "col": int(c), "litres": round(float(cell_litres[r, c]), 4)}
+        for r, c in np.argwhere(cell_litres > 0)
+    ]
+
+
 def round_to_dict(
     r: RoundResult,
     georef: GeoReference | None = None,
@@ -91,6 +101,7 @@ def round_to_dict(
                 }
                 for k, cell in enumerate(water.cells)
             ],
+            "watered": _watered(water.cell_litres),
             "shortfall_litres": round(water.shortfall_litres, 4),
             "speed": water.speed,
             "drive": None

@@ -9,13 +9,14 @@ the terrain codes), where they lie (`GeoReference`), planning (`plan` with `Plan
 `Convergence`), a field's state between cruises (`FieldState`, `after_cruise`,
 `drought_grid`, where its values come from `drought_basis`, `drought_truth`), water
 (`irrigation_plan`, its `ACTIONS`, `irrigated_mask`), routes on the grid (`shortest_path`,
-`require_reachable`), where a campaign's next cruise should end (`choose_target`),
+`require_reachable`), where a campaign's next cruise should end (`choose_target`, `reachable_from`),
 `load_kernels` (the compiled loops loaded before the first plan needs them), and the
 errors.
 The rover side has its own public modules: `planner.vehicle` (PX4's Ackermann rover),
 `planner.route` (a round as the rover drives it), `planner.clearance`, `planner.dubins`;
-`planner.maps` holds the bundled maps and benchmark families and `planner.season` the
-season simulator. Everything else (factors,
+`planner.maps` holds the bundled maps and benchmark families, `planner.balance` the
+water balance per cell (FAO-56, filtered with readings), `planner.day` the irrigation
+day it leads to, and `planner.season` the season simulator. Everything else (factors,
 the colony engine, compiled kernels, corridor search) is implementation: import it from
 its module when you mean to (the benchmark and the tests do).
 
@@ -75,7 +76,7 @@ from planner.irrigation import (
     irrigation_plan,
 )
 from planner.optimal import require_reachable, shortest_path
-from planner.targets import choose_target
+from planner.targets import choose_target, reachable_from
 
 __all__ = [
     "ACTIONS",
@@ -114,6 +115,7 @@ __all__ = [
     "TurnError",
     "after_cruise",
     "choose_target",
+    "reachable_from",
     "drought_basis",
     "drought_estimate",
     "drought_grid",

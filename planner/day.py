@@ -33,10 +33,20 @@ from planner.cruise import FieldState, PlanParams, RoundResult, plan
 from planner.errors import NoPathError, ParameterError
 from planner.grid import Cell, FieldGrid
 from planner.optimal import distance_to
-from planner.targets import _reachable_from
+from planner.targets import reachable_from
 from planner.vehicle import Vehicle
 
-__all__ = ["DayCruise", "DayParams", "IrrigationDay", "plan_day"]
+__all__ = [
+    "DayCruise",
+    "DayNeed",
+    "DayParams",
+    "IrrigationDay",
+    "day_need",
+    "need_params",
+    "need_state",
+    "next_end",
+    "plan_day",
+]
 
 FloatGrid = NDArray[np.float64]
 _EIGHT = np.ones((3, 3), dtype=bool)
@@ -168,38 +178,23 @@ def plan_day(
     """
     d = day or DayParams()
     start = field.check_cell(start, "start")
-    forecast = np.clip(
-        balance.forecast(soil, et0_mm, d.next_in_days) + d.need_z * balance.sd, 0.0, 1.0
-    )
-    crop = field.crop
-    needy = crop & (forecast > soil.p - d.margin)
-    reachable = _reachable_from(field, start)
+    need = day_need(field, balance, soil, et0_mm=et0_mm, day=d)
+    needy, forecast = need.needy, need.forecast
+    reachable = reachable_from(field, start)
     out_of_reach = needy & ~reachable
     remaining = needy & reachable
     remaining[start] = False
-    dose = np.where(needy, np.clip(balance.quantile(d.dose_z) - d.refill_to, 0.0, 1.0), 0.0)
-    p = params or PlanParams()
-    litres_per_m2 = soil.taw_mm / soil.efficiency
-    pp = replace(
-        p,
-        irrigation=replace(p.irrigation, litres_per_m2=litres_per_m2, dry_threshold=0.0),
-    )
+    pp = need_params(params or PlanParams(), soil)
     litres = np.zeros(field.shape)
-    # The need as the ants' drought factor, and the needy cells as unexplored ground.
-    measured = np.where(field.traversable, forecast, np.nan)
     cruises: list[DayCruise] = []
     here, time_left = start, d.working_s
     for k in range(d.max_cruises):
         if not remaining.any():
             break
-        target = _neediest_end(field, remaining, forecast - (soil.p - d.margin), here, d)
+        target = next_end(field, need, remaining, here, d)
         if target is None:
             break
-        state = FieldState(
-            visits=np.where(remaining, 0, 2).astype(np.int64),
-            measured=measured,
-            dose=np.where(remaining, dose, 0.0),
-        )
+        state = need_state(field, need, remaining)
         r = plan(field, here, target, params=pp, seed=seed * 1000 + k, state=state, vehicle=vehicle)
         cruise = DayCruise(here, target, r.rounds[0])
         if cruise.seconds > time_left:
@@ -220,6 +215,71 @@ def plan_day(
         remaining & ~(litres > 0),
         here,
     )
+
+
+@dataclass(frozen=True)
+class DayNeed:
+    """Which crop needs water today (``needy``), the depletion forecast to the next
+    irrigation day it was judged by (the uncertain as the drier they may be), the dose
+    that refills each needy cell, and how far above the need threshold each cell is."""
+
+    needy: NDArray[np.bool_]
+    forecast: FloatGrid
+    dose: FloatGrid
+    urgency: FloatGrid
+
+
+def day_need(
+    field: FieldGrid,
+    balance: Balance,
+    soil: SoilWater,
+    *,
+    et0_mm: float,
+    day: DayParams | None = None,
+) -> DayNeed:
+    """The crop that needs water today and its doses (see the module docstring)."""
+    d = day or DayParams()
+    forecast = np.clip(
+        balance.forecast(soil, et0_mm, d.next_in_days) + d.need_z * balance.sd, 0.0, 1.0
+    )
+    threshold = soil.p - d.margin
+    needy = field.crop & (forecast > threshold)
+    dose = np.where(needy, np.clip(balance.quantile(d.dose_z) - d.refill_to, 0.0, 1.0), 0.0)
+    return DayNeed(needy, forecast, dose, forecast - threshold)
+
+
+def need_state(field: FieldGrid, need: DayNeed, remaining: NDArray[np.bool_]) -> FieldState:
+    """The colony's view of a cruise into ``remaining`` needy cells: the need as the
+    ants' drought factor, those cells as the unexplored ground, their doses as the
+    water."""
+    return FieldState(
+        visits=np.where(remaining, 0, 2).astype(np.int64),
+        measured=np.where(field.traversable, need.forecast, np.nan),
+        dose=np.where(remaining, need.dose, 0.0),
+    )
+
+
+def need_params(params: PlanParams, soil: SoilWater) -> PlanParams:
+    """``params`` with the soil's litres per unit of drought and every dose given."""
+    return replace(
+        params,
+        irrigation=replace(
+            params.irrigation,
+            litres_per_m2=soil.taw_mm / soil.efficiency,
+            dry_threshold=0.0,
+        ),
+    )
+
+
+def next_end(
+    field: FieldGrid,
+    need: DayNeed,
+    remaining: NDArray[np.bool_],
+    here: Cell,
+    day: DayParams | None = None,
+) -> Cell | None:
+    """Where the next cruise from ``here`` ends (None: no needy cell remains)."""
+    return _neediest_end(field, remaining, need.urgency, here, day or DayParams())
 
 
 def _neediest_end(

@@ -28,7 +28,7 @@ from planner.errors import NoPathError
 from planner.grid import Cell, FieldGrid
 from planner.optimal import distance_to, grid_graph
 
-__all__ = ["choose_target"]
+__all__ = ["choose_target", "reachable_from"]
 
 _EIGHT = np.ones((3, 3), dtype=bool)
 
@@ -74,7 +74,7 @@ def choose_target(
     NoPathError
         When no crop cell other than ``start`` can be reached from it.
     """
-    reachable = _reachable_from(field, start)
+    reachable = reachable_from(field, start)
     crop = field.crop & reachable
     crop[start] = False
     if not crop.any():
@@ -96,7 +96,8 @@ def choose_target(
     return (int(row), int(col)), why
 
 
-def _reachable_from(field: FieldGrid, start: Cell) -> NDArray[np.bool_]:
+def reachable_from(field: FieldGrid, start: Cell) -> NDArray[np.bool_]:
+    """The drivable cells connected to ``start``."""
     _, labels = connected_components(grid_graph(field), directed=False)
     labels = labels.reshape(field.shape)
     reachable: NDArray[np.bool_] = (labels == labels[start]) & field.traversable

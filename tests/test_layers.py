@@ -19,6 +19,8 @@ PUBLIC = {
     "planner.dubins",
     "planner.maps",
     "planner.season",
+    "planner.balance",
+    "planner.day",
 }
 
 

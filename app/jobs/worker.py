@@ -24,6 +24,7 @@ from app.models import Field, Job, Plan, Season
 from app.models.job import CANCELLED, DONE, FAILED, RUNNING
 from app.report import round_to_dict
 from app.season import run_season
+from app.services import balance
 from app.services.fields import georef_of, grid_of
 from app.services.history import field_state, snapshot
 from app.services.plans import planner_params
@@ -138,7 +139,10 @@ def _run_plan(factory: Any, job_id: int, attempt: int, plan_id: int, progress: _
         grid, georef = grid_of(field), georef_of(field)
         params = planner_params(record.params)
         edge_m = float(record.params.get("edge_m", 0.0))
-        state = field_state(session=s, field=field, grid=grid, params=params)
+        if record.params.get("dose_from") == "balance":
+            state, params = balance.plan_state(session=s, field=field, grid=grid, params=params)
+        else:
+            state = field_state(session=s, field=field, grid=grid, params=params)
         # What the plan is made from, as it is now: another plan is comparable only when
         # made from the same (the dashboard's comparison; uploads check the revision).
         record.params = {**record.params, "history": snapshot(session=s, field=field)}

@@ -26,7 +26,9 @@ class Campaign(Base):
     the request's start to its target when ``k`` is even and back when it is odd, so
     each sets off where the last one ended. ``step`` is where the current cruise is
     (planning, uploading, starting, driving); ``plan_ids`` and ``mission_ids`` grow by
-    one a cruise.
+    one a cruise. An irrigation day (``request["day"]``) plans each cruise from the
+    rover into the crop the water balance says needs water, until none is left, the
+    working time is spent, or ``cruises`` are driven; ``outcome`` says which.
     """
 
     __tablename__ = "campaign"
@@ -38,6 +40,7 @@ class Campaign(Base):
     state: Mapped[str] = mapped_column(String(20), default=RUNNING)
     step: Mapped[str | None] = mapped_column(String(20), nullable=True)
     error: Mapped[str | None] = mapped_column(Text, nullable=True)
+    outcome: Mapped[str | None] = mapped_column(Text, nullable=True)
     request: Mapped[dict[str, Any]] = mapped_column(JSON)
     plan_ids: Mapped[list[int]] = mapped_column(JSON, default=list)
     mission_ids: Mapped[list[int]] = mapped_column(JSON, default=list)

@@ -199,10 +199,13 @@ class MissionPilot:
     async def _end_with(self, event: Event, reason: str) -> str:
         """End on ``event``: close the mission to its own tasks, cancel them, wait until
         no vehicle call is in flight, brake (unless the vehicle is gone), store."""
+        # Between parts the vehicle holds the next part, stored and not started yet.
+        between_parts = self.phase is P.ADVANCING
         self._fire(event, reason)
         self._closed = True
         # An upload under way first: once its task is cancelled, nothing says one runs.
-        if await self.link.cancel_transfer():
+        cancelled = await self.link.cancel_transfer()
+        if cancelled:
             log.info("mission %s: the upload under way cancelled", self.mission.id)
         await self._cancel_tasks()
         how = "hold"
@@ -212,6 +215,12 @@ class MissionPilot:
                     "mission %s: a vehicle call still runs: braking anyway", self.mission.id
                 )
             how = await self._brake()
+            if cancelled or between_parts:
+                # Leave the vehicle no part of a stopped mission it has not driven: the
+                # next part stored between parts (or as its upload was cancelled, the last
+                # item acknowledged in flight) would run on the next arming in AUTO.
+                with contextlib.suppress(MissionRawError):
+                    await self.link.clear_mission()
         await self._finish(driven=True)
         return how
 

@@ -20,6 +20,15 @@ class CampaignPlan(PlanOptions):
     target: Cell | None = None
 
 
+class CampaignDay(Strict):
+    """An irrigation day as a campaign: each cruise from where the rover stands into the
+    neediest crop the water balance names (`planner.day`), dosed from the balance."""
+
+    working_minutes: Annotated[
+        float, Number, Field(gt=0, le=1440, description="no cruise starts after this")
+    ] = 60.0
+
+
 class CampaignCreate(Strict):
     """``cruises`` cruises, each one round planned from the field's history when the one
     before it is recorded (so ``plan.rounds`` is 1 and ``plan.continuation`` "none").
@@ -28,10 +37,12 @@ class CampaignCreate(Strict):
     alternately. Without either, each starts where the rover stands and ends across the
     field's largest crop region that no cruise has irrigated and no sensor read, or, once
     there is none, across the largest region of its driest quarter of crop
-    (`planner.targets.choose_target`)."""
+    (`planner.targets.choose_target`). With ``day``, an irrigation day: ``cruises`` is
+    the most it drives; it ends once no crop needs water or its working time is spent."""
 
     cruises: Annotated[int, Number, Field(ge=1, le=LIMITS.rounds)] = 2
-    plan: CampaignPlan
+    plan: CampaignPlan = CampaignPlan()
+    day: CampaignDay | None = None
 
     @model_validator(mode="after")
     def _one_round(self) -> CampaignCreate:
@@ -45,6 +56,11 @@ class CampaignCreate(Strict):
                 "give plan.start and plan.target (the cruises alternate between them) or "
                 "neither (each cruise starts where the rover is and ends in the field's "
                 "largest unexplored or driest crop)"
+            )
+        if self.day is not None and self.plan.start is not None:
+            raise ValueError(
+                "an irrigation day chooses each cruise's ends itself: leave plan.start and "
+                "plan.target out"
             )
         return self
 
@@ -74,6 +90,9 @@ class CampaignRead(Read):
     state: CampaignState
     step: str | None
     error: str | None
+    outcome: str | None = Field(
+        default=None, description="how a complete campaign ended: all cruises, or why fewer"
+    )
     plan_ids: list[int]
     mission_ids: list[int]
     cancel_requested: bool

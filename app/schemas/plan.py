@@ -69,6 +69,13 @@ class PlanOptions(Strict):
     tank_litres: Annotated[float, Number, Field(gt=0, le=10_000)] = 20.0
     litres_per_m2: Annotated[float, Number, Field(gt=0, le=100)] = 1.0
     estimate: EstimateSettings = EstimateSettings()
+    dose_from: Literal["readings", "balance"] = Field(
+        default="readings",
+        description="'readings': each cell's dose follows its drought estimate from readings "
+        "(`estimate`, `litres_per_m2`); 'balance': the field's water balance (GET "
+        "/fields/{id}/balance): only the crop that needs water before tomorrow, each cell "
+        "refilled to 0.35 of its available water, litres from the field's soil",
+    )
     continuation: Literal["none", "return", "alternate"] = Field(
         default="none",
         description="how the rounds follow one another: 'none', each from start to target; "
@@ -155,6 +162,14 @@ class Drive(Read):
     track: list[LatLon] = Field(description="[lat, lon] of the track, thinned")
 
 
+class RoundWatered(Read):
+    """A cell the round waters and the litres it gets (the spray's first reach)."""
+
+    row: int
+    col: int
+    litres: float
+
+
 class RoundResult(Read):
     """One cruise of a plan. Lengths without a unit are in cells; ``*_m`` in metres."""
 
@@ -185,6 +200,9 @@ class RoundResult(Read):
     loss_unexplored: float = Field(description="decision-table loss of unexplored ground")
     seconds: float = Field(description="planning time of the round")
     irrigation: list[IrrigationStep]
+    watered: list[RoundWatered] = Field(
+        default=[], description="each watered cell's litres (empty: planned before reported)"
+    )
     drive: Drive | None = None
     drive_error: str | None = Field(default=None, description="why the round has no drive")
     convergence: list[ConvergencePoint]
@@ -222,6 +240,7 @@ class PlanSettings(Read):
     refill_seconds: float | None = None
     estimate: EstimateUsed | None = None
     continuation: Literal["none", "return", "alternate"] = "none"
+    dose_from: Literal["readings", "balance"] = "readings"
     history: PlanHistory | None = Field(
         default=None, description="the field's revision, cruises and readings it was made from"
     )

@@ -29,9 +29,24 @@ from app.schemas.balance import IrrigationDayCreate
 from app.services import weather
 from app.services.fields import grid_of
 from app.services.water import cell_litres
-from planner import ColonyParams, FieldGrid, PlannerError, PlanParams
+from planner import (
+    ColonyParams,
+    FieldGrid,
+    FieldState,
+    PlannerError,
+    PlanParams,
+    reachable_from,
+)
 from planner.balance import Balance, SoilWater, irrigate, observe, start_balance, step_day
-from planner.day import DayParams, IrrigationDay, plan_day
+from planner.day import (
+    DayParams,
+    IrrigationDay,
+    day_need,
+    need_params,
+    need_state,
+    next_end,
+    plan_day,
+)
 from planner.vehicle import Vehicle
 
 #: days replayed at most: a balance older than a season has forgotten its start anyway
@@ -175,6 +190,37 @@ def read(*, session: Session, field: Field) -> dict[str, Any]:
         "stressed": int((grid.crop & (b.drought > fb.soil.p)).sum()),
         "crop_cells": int(grid.crop.sum()),
     }
+
+
+def plan_state(
+    *, session: Session, field: Field, grid: FieldGrid, params: PlanParams
+) -> tuple[FieldState, PlanParams]:
+    """A plan dosed from the balance (``dose_from: balance``): the colony's state and
+    parameters for a cruise into the crop that needs water today (`planner.day`)."""
+    fb = replay(session=session, field=field)
+    need = day_need(grid, fb.balance, fb.soil, et0_mm=fb.et0_mm)
+    return need_state(grid, need, need.needy), need_params(params, fb.soil)
+
+
+def next_day_end(
+    *,
+    session: Session,
+    field: Field,
+    start: tuple[int, int],
+    done: set[tuple[int, int]] | frozenset[tuple[int, int]] = frozenset(),
+) -> Any:
+    """Where an irrigation day's next cruise from ``start`` ends: in the neediest region
+    of crop the balance says needs water, can be reached and is not in ``done`` (watered
+    today already), or None when none is."""
+    grid = grid_of(field)
+    fb = replay(session=session, field=field)
+    need = day_need(grid, fb.balance, fb.soil, et0_mm=fb.et0_mm)
+    remaining = need.needy & reachable_from(grid, start)
+    remaining[start] = False
+    for cell in done:
+        if 0 <= cell[0] < grid.shape[0] and 0 <= cell[1] < grid.shape[1]:
+            remaining[cell] = False
+    return next_end(grid, need, remaining, start)
 
 
 def _start_of(session: Session, field: Field, grid: FieldGrid, data: IrrigationDayCreate) -> Any:

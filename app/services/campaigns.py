@@ -22,7 +22,7 @@ from app.config import Settings
 from app.db import get_or_404, session_scope, utcnow
 from app.errors import AppError, Conflict, RoverUnavailable
 from app.jobs import JobBackend
-from app.models import Campaign, Field, Job, Mission
+from app.models import Campaign, Field, Job, Mission, Plan
 from app.models.campaign import CANCELLED, COMPLETE, FAILED, FINAL, INTERRUPTED, RUNNING, STOPPED
 from app.models.job import DONE
 from app.models.job import FINAL as JOB_FINAL
@@ -35,7 +35,7 @@ from app.rover.control import RoverControl
 from app.rover.geo import distance_m
 from app.schemas.campaign import CampaignCreate
 from app.schemas.plan import PlanCreate
-from app.services import driving, fields, history, jobs, plans
+from app.services import balance, driving, fields, history, jobs, plans
 from app.work import CpuPool
 from planner import Cell, PlannerError, PlanParams, choose_target
 
@@ -58,10 +58,13 @@ def create(
             field=field, data=PlanCreate.model_validate(data.plan.model_dump()), settings=settings
         )
     driving.require_link(link)
+    request = data.plan.model_dump(mode="json")
+    if data.day is not None:
+        request |= {"dose_from": "balance", "day": data.day.model_dump(mode="json")}
     campaign = Campaign(
         field_id=field.id,
         cruises=data.cruises,
-        request=data.plan.model_dump(mode="json"),
+        request=request,
         plan_ids=[],
         mission_ids=[],
     )
@@ -97,6 +100,10 @@ def interrupt_orphans(*, session: Session) -> int:
 
 class _Stop(Exception):
     pass
+
+
+class _DayDone(Exception):
+    """The irrigation day has nothing more to do today: the campaign ends complete."""
 
 
 class _Stopped(Exception):
@@ -175,7 +182,10 @@ class CampaignRunner:
                 if c.cancel_requested:
                     raise _Stop
                 await self._cruise(c, k)
-            await self._update(campaign_id, state=COMPLETE, step=None)
+            outcome = f"all {c.cruises} cruises driven"
+            await self._update(campaign_id, state=COMPLETE, step=None, outcome=outcome)
+        except _DayDone as done:
+            await self._update(campaign_id, state=COMPLETE, step=None, outcome=str(done))
         except _Stop:
             await self._update(campaign_id, state=CANCELLED, step=None)
         except _Stopped as stopped:
@@ -204,8 +214,11 @@ class CampaignRunner:
 
     async def _cruise(self, c: Campaign, k: int) -> None:
         request = dict(c.request)
+        day = request.pop("day", None)
         await self._update(c.id, step="planning")
-        if request.get("start") is None:
+        if day is not None:
+            request["start"], request["target"] = await in_thread(self._day_ends, c, k, day)
+        elif request.get("start") is None:
             request["start"], request["target"] = await in_thread(self._chosen_ends, c.field_id)
         elif k % 2:  # every other cruise comes back
             request["start"], request["target"] = request["target"], request["start"]
@@ -336,17 +349,48 @@ class CampaignRunner:
 
     def _chosen_ends(self, field_id: int) -> tuple[Cell, Cell]:
         """Start where the rover stands; target inside the crop the field needs most."""
+        start = self._rover_cell(field_id)
+        with self.factory() as s:
+            field = fields.get(session=s, field_id=field_id)
+            grid = fields.grid_of(field)
+            state = history.field_state(session=s, field=field, grid=grid, params=PlanParams())
+            target, why = choose_target(grid, state, start)
+        log.info("campaign cruise from the rover's cell %s to %s (%s crop)", start, target, why)
+        return start, target
+
+    def _day_ends(self, c: Campaign, k: int, day: dict[str, Any]) -> tuple[Cell, Cell]:
+        """The irrigation day's next cruise: from the rover's cell into the neediest crop
+        the balance names now (it counts the cruises already driven), or `_DayDone`."""
+        minutes = (utcnow() - c.created_at).total_seconds() / 60
+        if minutes >= float(day["working_minutes"]):
+            raise _DayDone(
+                f"the working time ran out ({day['working_minutes']:g} min) after {k} cruises"
+            )
+        start = self._rover_cell(c.field_id)
+        with self.factory() as s:
+            field = fields.get(session=s, field_id=c.field_id)
+            # Each needy cell gets one cruise a day, as the preview plans it: a cell an
+            # earlier cruise was planned to water (or ended on) is done for the day, and
+            # a dose that fell short is the next day's, not a cruise back to it.
+            done: set[tuple[int, int]] = set()
+            for plan in s.scalars(select(Plan).where(Plan.id.in_(c.plan_ids))):
+                for r in plan.result or []:
+                    done |= {(w["row"], w["col"]) for w in r.get("watered", [])}
+                done.add((plan.target_row, plan.target_col))
+            target = balance.next_day_end(session=s, field=field, start=start, done=done)
+        if target is None:
+            raise _DayDone(f"no crop the rover can reach needs water: {k} cruises today")
+        log.info("irrigation day %s: cruise %s from %s to %s", c.id, k + 1, start, target)
+        return start, target
+
+    def _rover_cell(self, field_id: int) -> Cell:
         rover = self.link.snapshot() if self.link is not None else {}
         if rover.get("lat") is None or rover.get("lon") is None:
             raise RoverUnavailable("the rover reports no position: the cruise cannot start there")
         with self.factory() as s:
             field = fields.get(session=s, field_id=field_id)
             grid, georef = fields.grid_of(field), fields.georef_of(field)
-            start = fields.rover_cell(grid, georef, rover["lat"], rover["lon"])
-            state = history.field_state(session=s, field=field, grid=grid, params=PlanParams())
-            target, why = choose_target(grid, state, start)
-        log.info("campaign cruise from the rover's cell %s to %s (%s crop)", start, target, why)
-        return start, target
+            return fields.rover_cell(grid, georef, rover["lat"], rover["lon"])
 
     async def _until(self, probe: Any) -> Any:
         while True:

@@ -8,6 +8,8 @@ from datetime import UTC, datetime, timedelta
 import pytest
 from fastapi.testclient import TestClient
 
+from tests.waiting import wait_job
+
 from .helpers import make_field
 from .test_readings import reading
 
@@ -155,3 +157,36 @@ def test_an_irrigation_day_waters_the_cells_the_balance_says_and_names_the_rest(
     assert short["cruises"] == [] and len(short["out_of_time"]) == len(dry)
     bad = client.post(f"/api/fields/{fid}/irrigation-day", json={"start": [3, 16]})
     assert bad.status_code == 422 and "start (3, 16)" in bad.json()["detail"]
+
+
+def test_a_plan_dosed_from_the_balance_waters_only_the_needy_crop_and_refills_it(
+    client: TestClient,
+) -> None:
+    """The same morning, a plan from S across the whole field: dosed from readings it
+    waters every dry cell with its estimate's litres; dosed from the balance, only the
+    crop the balance says needs water, each brought back to 0.35."""
+    f = make_field(client, grid=GRID)
+    fid = f["id"]
+    probes = [
+        reading(f, r, c, 0.55 if c < 8 else 0.05, at=at(0, 6), sensor=f"p{r}-{c}")
+        for r in range(8)
+        for c in range(2, 20)
+        if GRID[r][c] == "c"
+    ]
+    assert client.post(f"/api/fields/{fid}/readings", json={"readings": probes}).is_success
+    body = {"target": [7, 19], "seed": 3, "colony": {"ants": 20, "iterations": 10}}
+    done = {}
+    for dose_from in ("readings", "balance"):
+        posted = client.post(f"/api/fields/{fid}/plans", json={**body, "dose_from": dose_from})
+        assert posted.status_code == 202, posted.text
+        assert wait_job(client, posted.json()["job"]["id"])["state"] == "done"
+        done[dose_from] = client.get(f"/api/plans/{posted.json()['id']}").json()
+    balance = done["balance"]
+    assert balance["params"]["dose_from"] == "balance"
+    got = balance["results"][0]
+    watered = {(w["row"], w["col"]): w["litres"] for w in got["watered"]}
+    assert watered and all(c < 8 for _, c in watered)  # the wet east gets nothing
+    assert all(v == pytest.approx(0.55 - 0.35, abs=0.03) for v in watered.values())
+    assert got["litres"] == pytest.approx(sum(watered.values()), abs=0.01)
+    by_readings = done["readings"]["results"][0]
+    assert by_readings["watered"] and by_readings["litres"] > 1.5 * got["litres"]

@@ -15,6 +15,8 @@ def test_every_operation_declares_its_errors_with_the_one_error_body(client: Tes
     scheme = doc["components"]["securitySchemes"]["token"]
     assert (scheme["type"], scheme["scheme"]) == ("http", "bearer")
     assert "HTTPValidationError" not in doc["components"]["schemas"]
+    # Two models of one name get module-qualified names, which generated clients trip on.
+    assert not [name for name in doc["components"]["schemas"] if "__" in name]
     writes = 0
     for path, methods in doc["paths"].items():
         for method, op in methods.items():

@@ -7,10 +7,12 @@ from __future__ import annotations
 import json
 import time
 from collections.abc import Iterator
+from datetime import UTC, datetime, timedelta
 from pathlib import Path
 from typing import Any
 
 import httpx
+import numpy as np
 import pytest
 
 from planner import FieldState, GeoReference, parse_text
@@ -240,3 +242,64 @@ def test_a_campaign_drives_the_rover_to_its_start_first_when_it_stands_away(
         assert cruise["plan_id"] == done["plan_ids"][0] and cruise["state"] == "complete"
         cruises = api.get(f"/api/fields/{field['id']}/cruises").json()["items"]
         assert [c["litres"] == 0.0 for c in cruises] == [True, False]
+
+
+def test_an_irrigation_day_drives_into_the_dry_crop_until_none_needs_water(
+    served: tuple[Server, int], tmp_path: Path, request: pytest.FixtureRequest
+) -> None:
+    """This morning's probes: the crop south of the road dry (0.6), the north wet. The
+    day sets off from the rover, drives cruise after cruise into the dry crop, each dosed
+    from the balance (which counts the cruises already driven), and ends by itself once
+    no reachable crop needs water; the wet crop gets nothing."""
+    server, port = served
+    api = server.client()
+    request.addfinalizer(api.close)
+    grid = parse_text("\n".join(FARM))
+    georef = GeoReference(LAT0, LON0, 1.0)
+    dry = {(r, c) for r in (5, 6, 7) for c in range(19) if grid.crop[r, c]}
+    morning = (datetime.now(UTC) - timedelta(minutes=30)).isoformat()
+    probes = []
+    for r, c in np.argwhere(grid.crop):
+        lat, lon = georef.cell_to_latlon([r], [c])
+        value = 0.6 if (r, c) in dry else 0.05
+        probes.append(
+            {"sensor_id": f"p{r}-{c}", "measured_at": morning, "lat": float(lat[0]),
+             "lon": float(lon[0]), "value": value}  # fmt: skip
+        )
+    with sim_rover(*rover_args(tmp_path), speedup=8, port=port):
+        wait_for(lambda: connected(api), 20, "the rover link")
+        field = a_field(api)
+        fid = field["id"]
+        assert api.post(f"/api/fields/{fid}/readings", json={"readings": probes}).is_success
+        before = api.get(f"/api/fields/{fid}/balance").json()
+        assert all(before["drought"][r][c] > 0.5 for r, c in dry)
+        body = {"cruises": 6, "plan": {"seed": 1, "colony": {"ants": 20, "iterations": 10}},
+                "day": {"working_minutes": 30}}  # fmt: skip
+        posted = api.post(f"/api/fields/{fid}/campaigns", json=body)
+        assert posted.status_code == 202, posted.text
+        end = wait_for(lambda: ended(api, posted.json()["id"]), 400, "the irrigation day")
+    assert end["state"] == "complete", end
+    assert end["outcome"].startswith("no crop the rover can reach needs water"), end
+    plans = [api.get(f"/api/plans/{p}").json() for p in end["plan_ids"]]
+    assert plans[0]["start"] == list(START)
+    assert all(p["params"]["dose_from"] == "balance" for p in plans)
+    for earlier, later in zip(plans, plans[1:], strict=False):  # each from where one ended
+        gap = max(abs(a - b) for a, b in zip(later["start"], earlier["target"], strict=True))
+        assert gap <= 1
+    planned = {(w["row"], w["col"]) for p in plans for w in p["results"][0]["watered"]}
+    assert planned and planned <= dry  # no water planned for the wet north
+    # What the rover gave, by its pump and track: most of it on the dry crop.
+    cruises = api.get(f"/api/fields/{fid}/cruises").json()["items"]
+    given = [(int(r), int(c), v) for cr in cruises for r, c, v in cr["extra"]["litres_per_cell"]]
+    on_dry = sum(v for r, c, v in given if (r, c) in dry)
+    assert on_dry > 0.75 * sum(v for _, _, v in given), given
+    # The dry crop came back: 0.6 and every cell stressed this morning; now most of it
+    # near the refill target. (A two-cell cruise at the end of a day waters badly: the
+    # rover's turn round its start passes the spray point fast; noted in docs/water.md.)
+    after = api.get(f"/api/fields/{fid}/balance").json()
+    now = [after["drought"][r][c] for r, c in sorted(dry)]
+    assert sum(now) / len(now) < 0.4 and sum(v > 0.5 for v in now) <= len(dry) // 4, now
+    # The wet crop (0.05 this morning, next to the dry: the estimate spreads a little)
+    # needs nothing today.
+    wet = [after["drought"][r][c] for r, c in np.argwhere(grid.crop) if (r, c) not in dry]
+    assert max(wet) < 0.45

@@ -101,9 +101,9 @@ def upload_round(api: httpx.Client, plan_id: int) -> dict[str, Any]:
 
 def assert_stays_stopped(api: httpx.Client, mission: dict[str, Any], record: Path) -> None:
     """Stop answered: for `WATCH_S` the vehicle stays disarmed, pump off, where it stood,
-    and stores no mission after the one it held when Stop was pressed; the mission is
-    stopped with its cruise."""
-    held = record_of(record)[-1]["uploads"]
+    and stores no mission after Stop answered (a part whose upload Stop cut short, which
+    the vehicle may have stored as it was cancelled, is cleared); the mission is stopped
+    with its cruise."""
     stopped = api.post(f"/api/missions/{mission['id']}/stop")
     assert stopped.status_code == 200, stopped.text
     assert stopped.json()["state"] == "stopped" and stopped.json()["phase"] == "stopped"
@@ -114,6 +114,7 @@ def assert_stays_stopped(api: httpx.Client, mission: dict[str, Any], record: Pat
     first = after[0]
     assert not any(r["armed"] for r in after), "armed again after Stop"
     assert max(r["pump"] for r in after) == 0.0, "the pump ran after Stop"
+    held = first["uploads"]
     assert {r["uploads"] for r in after} == {held}, "a mission reached it after Stop"
     moved = max(math.hypot(r["north"] - first["north"], r["east"] - first["east"]) for r in after)
     assert moved < 1.0, f"the rover moved {moved:.2f} m after Stop"
@@ -172,6 +173,10 @@ def test_stop_between_parts_while_the_next_arming_is_denied(stack: dict[str, Any
             "the next part's arming",
         )
         assert_stays_stopped(api, mission, record)
+        last = record_of(record)[-1]
+        # Part 2 was stored before Stop (it waits for arming): Stop leaves the vehicle
+        # no mission to drive.
+        assert last["uploads"] == 2 and last["items"] == 0, last
 
 
 def test_stop_while_the_start_waits_for_arming(stack: dict[str, Any]) -> None:

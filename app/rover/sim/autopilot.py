@@ -592,6 +592,7 @@ class SimRover:
             "armed": self.armed,
             "mode": self.mode,
             "uploads": self.uploads,
+            "items": len(self.ex.items),
             "denials": self.denials,
         }
         self._record.write(json.dumps(line) + "\n")
