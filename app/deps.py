@@ -44,7 +44,18 @@ async def get_cpu(request: Request) -> CpuPool:
     return pool
 
 
+async def get_rover_position(request: Request) -> tuple[float, float] | None:
+    """Where the rover reports it stands (latitude, longitude), or None: no rover link,
+    or no position yet."""
+    link = getattr(request.app.state, "rover", None)
+    rover = link.snapshot() if link is not None else {}
+    if rover.get("lat") is None or rover.get("lon") is None:
+        return None
+    return float(rover["lat"]), float(rover["lon"])
+
+
 SettingsDep = Annotated[Settings, Depends(get_settings_dep)]
+RoverPositionDep = Annotated[tuple[float, float] | None, Depends(get_rover_position)]
 CpuDep = Annotated[CpuPool, Depends(get_cpu)]
 SessionDep = Annotated[Session, Depends(get_session, scope="function")]
 JobsDep = Annotated[JobBackend, Depends(get_jobs)]

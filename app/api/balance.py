@@ -7,7 +7,7 @@ from fastapi.concurrency import run_in_threadpool
 
 from app.api.contract import location
 from app.api.uploads import read_limited
-from app.deps import CpuDep, SessionDep, SettingsDep, WriteAccess
+from app.deps import CpuDep, RoverPositionDep, SessionDep, SettingsDep, WriteAccess
 from app.schemas.balance import (
     BalanceRead,
     HandWaterCreate,
@@ -121,6 +121,7 @@ async def plan_irrigation_day(
     session: SessionDep,
     settings: SettingsDep,
     cpu: CpuDep,
+    rover: RoverPositionDep,
     field_id: int,
     data: IrrigationDayCreate,
 ) -> dict[str, Any]:
@@ -135,5 +136,6 @@ async def plan_irrigation_day(
         field=field,
         data=data,
         max_work=settings.max_plan_work,
+        rover=rover,
         run=cpu.run,
     )

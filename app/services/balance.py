@@ -13,6 +13,7 @@ sent. Today counts its readings and water so far; its water use is still to come
 
 from __future__ import annotations
 
+import contextlib
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from datetime import UTC, date, datetime, timedelta
@@ -23,11 +24,11 @@ from numpy.typing import NDArray
 from sqlalchemy import select
 from sqlalchemy.orm import Session
 
-from app.errors import InvalidInput
+from app.errors import Conflict, InvalidInput
 from app.models import Cruise, Field, Reading
 from app.schemas.balance import IrrigationDayCreate
 from app.services import weather
-from app.services.fields import grid_of
+from app.services.fields import georef_of, grid_of, rover_cell
 from app.services.water import cell_litres
 from planner import (
     ColonyParams,
@@ -223,11 +224,21 @@ def next_day_end(
     return next_end(grid, need, remaining, start)
 
 
-def _start_of(session: Session, field: Field, grid: FieldGrid, data: IrrigationDayCreate) -> Any:
-    """The day's start: as asked, else where the field's last cruise ended (where the
-    rover stands), else the field's S."""
+def _start_of(
+    session: Session,
+    field: Field,
+    grid: FieldGrid,
+    data: IrrigationDayCreate,
+    rover: tuple[float, float] | None,
+) -> Any:
+    """The day's start: as asked, else the cell the rover reports it stands on (when it
+    stands on the field's drivable ground), else where the field's last cruise ended,
+    else the field's S."""
     if data.start is not None:
         return grid.check_cell(data.start, "start")
+    if rover is not None:
+        with contextlib.suppress(Conflict):
+            return rover_cell(grid, georef_of(field), *rover)
     last = session.scalars(
         select(Cruise)
         .where(Cruise.field_id == field.id)
@@ -241,7 +252,8 @@ def _start_of(session: Session, field: Field, grid: FieldGrid, data: IrrigationD
     if grid.start is not None:
         return grid.start
     raise InvalidInput(
-        "start: the field has no cruise and its map marks no S: give the cell the rover stands on"
+        "start: no rover on the field, no cruise, and the map marks no S: give the cell the "
+        "rover stands on"
     )
 
 
@@ -276,13 +288,14 @@ def irrigation_day(
     field: Field,
     data: IrrigationDayCreate,
     max_work: float,
+    rover: tuple[float, float] | None = None,
     run: Callable[..., IrrigationDay] = _here,
 ) -> dict[str, Any]:
     """Today's irrigation (`planner.day.plan_day`) as `IrrigationDayRead` has it. ``run``
     calls the planner (the server passes its worker pool's, so the colony never holds
     the server's GIL)."""
     grid = grid_of(field)
-    start = _start_of(session, field, grid, data)
+    start = _start_of(session, field, grid, data, rover)
     # An irrigation day drives about one cruise into each region of needy crop: ten as
     # the work estimate, as a season's (`services.seasons`).
     work = int(grid.traversable.sum()) * data.ants * data.iterations * 10

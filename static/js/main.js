@@ -11,6 +11,7 @@ import * as readings from "./panels/readings.js";
 import * as results from "./panels/results.js";
 import * as rover from "./panels/rover.js";
 import * as seasons from "./panels/seasons.js";
+import * as water from "./panels/water.js";
 import { $ } from "./store.js";
 
 const map = new MapView($("map"), { onHover: readings.showHover, onClick: planning.pickCell });
@@ -32,7 +33,7 @@ $("layer-basemap").addEventListener("change", async (e) => {
   }
 });
 
-for (const name of ["drought", "visits", "sensors", "water", "given"]) {
+for (const name of ["drought", "balance", "visits", "sensors", "water", "given", "today"]) {
   $(`layer-${name}`).addEventListener("change", (e) => {
     map.show[name] = e.target.checked;
     map.draw();
@@ -56,7 +57,7 @@ new ResizeObserver(([entry]) => {
   document.documentElement.style.setProperty("--sticky-map", sticky ? `${entry.target.offsetHeight}px` : "0px");
 }).observe($("map-panel"));
 
-for (const panel of [fields, readings, planning, results, cruises, rover, campaigns, seasons]) panel.init(map);
+for (const panel of [fields, readings, planning, results, cruises, rover, campaigns, seasons, water]) panel.init(map);
 
 fields.loadFields().catch((err) => say($("map-error"), err));
 rover.watchRover().catch((err) => say($("rover-error"), err));

@@ -24,6 +24,10 @@ export const LEGEND = [
   { name: "water per cell (deeper: more)", css: "rgb(120,20,200)" },
   { name: "water given by cruises (deeper: more)", css: "rgb(0,150,140)" },
   { name: "drought (redder: drier)", css: "rgb(240,40,30)" },
+  { name: "water balance: deficit (browner: drier)", css: "rgb(150,80,20)" },
+  { name: "today: to water", css: "rgb(0,190,255)" },
+  { name: "today: needy, out of reach", css: "rgb(20,20,20)" },
+  { name: "today: needy, out of working time", css: "rgb(255,140,0)" },
   { name: "cruise history", css: "rgb(255,200,0)" },
   { name: "drive with refill trips (dashed), R refill stop", css: "repeating-linear-gradient(90deg,#111 0 4px,#fff 4px 7px)" },
   { name: "S start, T target", css: "#fff" },
@@ -65,8 +69,8 @@ export class MapView {
     this.onHover = onHover;
     this.onClick = onClick;
     this.field = null;
-    this.layers = { drought: null, visits: null, sensors: [], water: null, given: null, routes: [], drive: null, rover: null };
-    this.show = { drought: false, visits: false, sensors: false, water: true, given: false };
+    this.layers = { drought: null, visits: null, sensors: [], water: null, given: null, balance: null, today: null, routes: [], drive: null, rover: null };
+    this.show = { drought: false, visits: false, sensors: false, water: true, given: false, balance: false, today: true };
     this.marks = { start: null, target: null };
     this.view = { scale: 1, x: 0, y: 0 };
     this._drag = null;
@@ -76,7 +80,7 @@ export class MapView {
 
   setField(field) {
     this.field = field;
-    this.layers = { drought: null, visits: null, sensors: [], water: null, given: null, routes: [], drive: null, rover: null };
+    this.layers = { drought: null, visits: null, sensors: [], water: null, given: null, balance: null, today: null, routes: [], drive: null, rover: null };
     this.overlays = {};
     this.marks = { start: null, target: null };
     const off = document.createElement("canvas");
@@ -205,6 +209,8 @@ export class MapView {
       // Not the pond's blue: watered crop must not read as water.
       water: (w) => [120, 20, Math.round(140 + 60 * (w / max)), Math.round(255 * (0.3 + 0.6 * (w / max)))],
       given: (w) => [0, 150, 140, Math.round(255 * (0.3 + 0.65 * (w / max)))],
+      balance: (d) => [Math.round(120 + 60 * d), Math.round(110 - 60 * d), 20, Math.round(255 * (0.2 + 0.6 * Math.min(d, 1)))],
+      today: (k) => [[0, 190, 255, 210], [20, 20, 20, 190], [255, 140, 0, 210]][k - 1],
     }[name];
     this.overlays = { ...this.overlays, [name]: this.overlay(values, paint) };
     this.draw();
@@ -220,7 +226,7 @@ export class MapView {
     const v = this.view, L = this.layers;
     ctx.imageSmoothingEnabled = false;
     ctx.drawImage(this.terrain, v.x, v.y, this.field.cols * v.scale, this.field.rows * v.scale);
-    for (const name of ["drought", "visits", "water", "given"]) {
+    for (const name of ["drought", "balance", "visits", "water", "given", "today"]) {
       const off = this.overlays?.[name];
       if (this.show[name] && off) ctx.drawImage(off, v.x, v.y, this.field.cols * v.scale, this.field.rows * v.scale);
     }

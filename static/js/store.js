@@ -3,7 +3,7 @@
 export const $ = (id) => document.getElementById(id);
 
 export const state = {
-  field: null, plans: [], plan: null, round: 1, drought: null, readings: [],
+  field: null, plans: [], plan: null, round: 1, drought: null, balance: null, readings: [],
   pickNext: "start", rover: {}, mission: null, wasRecording: false,
 };
 
@@ -39,7 +39,7 @@ export function ask(kind) {
 /**
  * Page events, so panels need not import each other: "field" (a field was selected),
  * "plan-finished" (a plan's job ended: its id), "cruise" (a cruise was recorded),
- * "round" (another plan or round is shown).
+ * "round" (another plan or round is shown), "readings" (readings were uploaded).
  * `emit` resolves when every listener has.
  */
 const listeners = {};

@@ -17,6 +17,8 @@ async function submit(e) {
     delete plan.rounds; // one round a cruise, and the campaign alternates the ends itself
     delete plan.continuation;
     const body = { cruises: Number(f.cruises.value), plan };
+    // An irrigation day: the cruises are the most it drives; it ends when nothing is needy.
+    if (f.ends.value === "day") body.day = { working_minutes: Number(f.working_minutes.value) };
     const campaign = await api(`/fields/${state.field.id}/campaigns`, { method: "POST", json: body });
     watch(campaign);
   } catch (err) {
@@ -26,7 +28,8 @@ async function submit(e) {
 
 function describe(c) {
   const step = c.step ? `, cruise ${c.done + 1}: ${c.step}` : "";
-  return `Campaign #${c.id} ${c.state}: ${c.done} of ${c.cruises} cruises recorded${step}`;
+  const outcome = c.outcome ? ` (${c.outcome})` : "";
+  return `Campaign #${c.id} ${c.state}: ${c.done} of ${c.cruises} cruises recorded${step}${outcome}`;
 }
 
 function watch(campaign) {

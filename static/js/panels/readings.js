@@ -2,7 +2,7 @@
 import { api, say } from "../api.js";
 import { sensorChart } from "../charts.js";
 import { TERRAIN } from "../map.js";
-import { $, ask, on, state, when } from "../store.js";
+import { $, ask, emit, on, state, when } from "../store.js";
 
 let map;
 
@@ -26,6 +26,8 @@ export function showHover(cell) {
     drought = `, drought ${d.drought[r][c].toFixed(2)} (${basis})`;
     if (d.basis[r][c] >= 3) drought += `, watered as ${d.estimate[r][c].toFixed(2)} (best estimate)`;
   }
+  const b = state.balance, deficit = b?.drought[r]?.[c];
+  if (deficit != null) drought += `, deficit ${deficit.toFixed(2)} \u00b1 ${b.sd[r][c].toFixed(2)} (water balance)`;
   const last = state.readings.find((x) => x.row === r && x.col === c);
   const reading = last ? `, last reading ${last.drought.toFixed(2)} (${last.sensor_id}, ${when(last.measured_at)})` : "";
   $("hover").textContent = `cell (${r}, ${c}): ${terrain}${drought}${reading}`;
@@ -71,7 +73,7 @@ async function uploadCsv(e) {
   try {
     const stored = await api(`/fields/${state.field.id}/readings/csv`, { method: "POST", form });
     $("csv-error").textContent = "";
-    await Promise.all([loadReadings(), loadDrought()]);
+    await Promise.all([loadReadings(), loadDrought(), emit("readings")]);
     $("csv-state").textContent = `Stored ${stored.stored} readings.`;
   } catch (err) {
     say($("csv-error"), err);
