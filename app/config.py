@@ -27,6 +27,8 @@ class Settings(BaseSettings):
     database_url: str | None = None
     workers: int = Field(default_factory=_default_workers, ge=1, le=64)
     cpu_workers: int = Field(default=2, ge=1, le=64)
+    #: how often the irrigation schedules are looked at (app.services.schedules)
+    scheduler_tick_s: float = Field(default=30.0, gt=0, le=3600)
     rover_url: str | None = "udpin://0.0.0.0:14540"
     rover_timeout_s: float = Field(default=5.0, gt=0, le=120)
     rover_lost_timeout_s: float = Field(default=30.0, gt=0, le=3600)

@@ -27,6 +27,7 @@ from app.rover.pilot import PilotLimits
 from app.rover.state import Sample
 from app.services import missions
 from app.services.campaigns import CampaignRunner
+from app.services.schedules import Scheduler
 from app.timing import ServerTiming
 from app.work import CpuPool
 
@@ -148,6 +149,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             rover.start()
         campaigns = CampaignRunner(factory, settings, rover, pool, cpu)
         campaigns.start()
+        scheduler = Scheduler(factory, settings, campaigns, rover)
+        scheduler.start()
         app.state.campaigns = campaigns
         app.state.rover = rover
         app.state.settings = settings
@@ -163,6 +166,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         try:
             yield
         finally:
+            await scheduler.stop()
             await campaigns.stop()
             if rover is not None:
                 rover.stop()

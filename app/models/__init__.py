@@ -7,6 +7,7 @@ from app.models.job import Job
 from app.models.mission import Mission, MissionSample
 from app.models.plan import Plan
 from app.models.reading import Reading
+from app.models.schedule import IrrigationSchedule
 from app.models.season import Season
 from app.models.weather import HandWater, WeatherDay
 
@@ -15,6 +16,7 @@ __all__ = [
     "Cruise",
     "Field",
     "HandWater",
+    "IrrigationSchedule",
     "Job",
     "Mission",
     "MissionSample",

@@ -31,7 +31,7 @@ def test_every_operation_declares_its_errors_with_the_one_error_body(client: Tes
                 assert op["security"] == [{"token": []}] and "401" in errors, (method, path)
             if "requestBody" in op:
                 assert {"400", "413", "422"} <= set(errors), (method, path)
-    assert writes == 22
+    assert writes == 24
     created = doc["paths"]["/api/fields"]["post"]["responses"]["201"]
     assert "Location" in created["headers"]
     events = doc["paths"]["/api/jobs/{job_id}/events"]["get"]["responses"]["200"]["content"]

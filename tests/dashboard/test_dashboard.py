@@ -6,6 +6,7 @@ import re
 from datetime import datetime, timedelta
 from pathlib import Path
 from typing import Any
+from zoneinfo import ZoneInfo
 
 import httpx
 import numpy as np
@@ -781,6 +782,23 @@ def test_the_water_balance_today_s_irrigation_and_an_irrigation_day(
     assert page.text_content("#day-error") == ""
     r, g_, b = pixel(page, 6, 5)
     assert b > 200 and r < 100, (r, g_, b)  # today's "to water"
+    # The daily schedule: off until set; set, it says when it runs next. (An hour ago,
+    # Madrid time: its next start is tomorrow, never during this test.)
+    assert page.text_content("#schedule-state").startswith("No daily irrigation")
+    at = (datetime.now(ZoneInfo("Europe/Madrid")) - timedelta(hours=1)).strftime("%H:%M")
+    page.fill("#schedule-form input[name=at]", at)
+    page.fill("#schedule-form input[name=timezone]", "Europe/Madrid")
+    page.click("#schedule-form button[type=submit]")
+    page.wait_for_function(
+        "document.getElementById('schedule-state').textContent.startsWith('Next irrigation day')"
+    )
+    assert page.text_content("#schedule-error") == ""
+    field_id = page.evaluate("document.querySelector('#field-list [aria-current=true]').dataset.id")
+    schedule = httpx.get(f"{stack['url']}/api/fields/{field_id}/schedule").json()
+    assert (schedule["at"], schedule["timezone"], schedule["enabled"]) == (
+        f"{at}:00", "Europe/Madrid", True,
+    )  # fmt: skip
+    assert datetime.fromisoformat(schedule["next_run_at"]) > datetime.now().astimezone()
     shot(page, "water-balance")
     # Driven: an irrigation day from the campaign form.
     page.wait_for_function(

@@ -2,7 +2,7 @@
 // before the rover sets off (what it will water, what it cannot and why), and the weather
 // the balance runs on (a station's CSV).
 import { api, say } from "../api.js";
-import { $, ask, driveText, on, state } from "../store.js";
+import { $, ask, driveText, on, state, when } from "../store.js";
 
 let map;
 
@@ -93,16 +93,50 @@ async function uploadWeather(e) {
   }
 }
 
+function showSchedule(s) {
+  const f = $("schedule-form").elements;
+  if (!s) {
+    $("schedule-state").textContent = "No daily irrigation: the rover waters only when asked.";
+    f.timezone.value = Intl.DateTimeFormat().resolvedOptions().timeZone || "UTC";
+    return;
+  }
+  f.at.value = s.at.slice(0, 5);
+  f.timezone.value = s.timezone;
+  f.enabled.checked = s.enabled;
+  const next = s.enabled ? `Next irrigation day ${when(s.next_run_at)}` : "Daily irrigation is off";
+  $("schedule-state").textContent = `${next}.` + (s.last_outcome ? ` Last: ${s.last_outcome}.` : "");
+}
+
+async function loadSchedule() {
+  const wanted = ask("schedule");
+  const s = await api(`/fields/${state.field.id}/schedule`);
+  if (wanted()) showSchedule(s.at ? s : null);
+}
+
+async function saveSchedule(e) {
+  e.preventDefault();
+  say($("schedule-error"));
+  const f = e.target.elements;
+  try {
+    if (!state.field) throw new Error("Select or upload a field first.");
+    const body = { at: f.at.value, timezone: f.timezone.value.trim(), enabled: f.enabled.checked };
+    showSchedule(await api(`/fields/${state.field.id}/schedule`, { method: "PUT", json: body }));
+  } catch (err) {
+    say($("schedule-error"), err);
+  }
+}
+
 export function init(mapView) {
   map = mapView;
   $("day-form").addEventListener("submit", preview);
   $("weather-form").addEventListener("submit", uploadWeather);
+  $("schedule-form").addEventListener("submit", saveSchedule);
   const fresh = () => {
     map.setLayer("today", null);
     $("day-summary").textContent = "";
     return Promise.all([loadBalance(), loadWeather()]);
   };
-  on("field", fresh);
+  on("field", () => Promise.all([fresh(), loadSchedule()]));
   on("cruise", fresh);
   on("readings", fresh);
 }
