@@ -25,9 +25,13 @@ class WaterReport(Read):
     """Litres per cruise, per cell and in all, in ``[since, until]`` (cruise end times).
 
     ``dry_cells``: crop cells whose best drought estimate now is at least the dry
-    threshold (0.2); ``uniform_litres``: what a uniform full dose of every crop cell at
-    every cruise would have used; ``litres_per_cell``: a grid of litres (a cruise recorded
-    before per-cell litres were kept has its litres spread evenly over its cells)."""
+    threshold (0.2); ``farmer_litres``: what the farmer's schedule without FieldAnt
+    would have given over the report's ``farmer_days`` (every crop cell the field's crop
+    ET less rain, daily: `app.services.weather.farmer_litres`), which ``water_saved`` is
+    against; ``uniform_litres``: a full root zone on every crop cell at every cruise (a
+    reference for the most water, not a comparison); ``litres_per_cell``: a grid of
+    litres (a cruise recorded before per-cell litres were kept has its litres spread
+    evenly over its cells)."""
 
     field_id: int
     since: datetime | None
@@ -35,7 +39,12 @@ class WaterReport(Read):
     cruises: list[CruiseWater]
     total_litres: float
     uniform_litres: float
-    water_saved: float = Field(description="1 - total_litres / uniform_litres")
+    farmer_litres: float
+    farmer_days: int
+    water_saved: float | None = Field(
+        description="1 - total_litres / farmer_litres, negative when more; null when the "
+        "farmer would have given nothing (no cruises, or rain covered the crop's use)"
+    )
     dry_cells: int
     dry_cells_served: int
     dry_share_served: float

@@ -74,11 +74,6 @@ def soil_of(field: Field) -> SoilWater:
     )
 
 
-def _fallback_et0(field: Field) -> float:
-    """The reference ET that gives the field's ``dry_rate_per_day`` of drought a day."""
-    return field.dry_rate_per_day * field.taw_mm / max(field.crop_kc, 1e-6)
-
-
 def _day_of(moment: datetime) -> date:
     return moment.astimezone(UTC).date()
 
@@ -116,12 +111,12 @@ def replay(*, session: Session, field: Field, today: date | None = None) -> Fiel
             b = irrigate(b, grid, soil, water[day], area)
         if day < today:
             w = days.get(day)
-            et0 = w.et0_mm if w is not None else _fallback_et0(field)
+            et0 = w.et0_mm if w is not None else weather.fallback_et0(field)
             et0_seen.append(et0)
             b = step_day(b, grid, soil, et0_mm=et0, rain_mm=w.rain_mm if w is not None else 0.0)
         day += timedelta(days=1)
     recent = et0_seen[-7:]
-    ahead = float(np.mean(recent)) if recent else _fallback_et0(field)
+    ahead = float(np.mean(recent)) if recent else weather.fallback_et0(field)
     return FieldBalance(b, soil, today, since, ahead)
 
 

@@ -13,7 +13,7 @@ from sqlalchemy import select
 from sqlalchemy.orm import Session
 
 from app.models import Cruise, Field
-from app.services import history
+from app.services import history, weather
 from app.services.fields import grid_of
 from planner import IrrigationParams, PlanParams
 
@@ -49,7 +49,8 @@ def report(
     total = np.zeros(grid.shape)
     served = np.zeros(grid.shape, dtype=bool)
     rows = []
-    for cruise in session.scalars(stmt.order_by(Cruise.ended_at, Cruise.id)):
+    recorded = list(session.scalars(stmt.order_by(Cruise.ended_at, Cruise.id)))
+    for cruise in recorded:
         litres = cell_litres(cruise, grid.shape)
         watered = litres > 0
         total += litres
@@ -67,6 +68,15 @@ def report(
         )
     uniform = len(rows) * int(grid.crop.sum()) * field.cell_size**2 * 1.0  # 1 L/m2 at drought 1
     spent = float(total.sum())
+    # The comparison is the farmer's: daily ET replacement over the report's days.
+    ends: list[datetime] = [c.ended_at for c in recorded]
+    first = (since or ends[0]).date() if ends else None
+    last = (until or ends[-1]).date() if ends else None
+    farmer = (
+        weather.farmer_litres(session=session, field=field, first=first, last=last)
+        if first and last
+        else 0.0
+    )
     return {
         "field_id": field.id,
         "since": since,
@@ -74,7 +84,9 @@ def report(
         "cruises": rows,
         "total_litres": round(spent, 3),
         "uniform_litres": round(uniform, 3),
-        "water_saved": round(1 - spent / uniform, 6) if uniform else 0.0,
+        "farmer_litres": round(farmer, 3),
+        "farmer_days": (last - first).days + 1 if first and last else 0,
+        "water_saved": round(1 - spent / farmer, 6) if farmer else None,
         "dry_cells": int(dry.sum()),
         "dry_cells_served": int(served.sum()),
         "dry_share_served": round(float(served.sum()) / max(int(dry.sum()), 1), 6),

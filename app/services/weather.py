@@ -13,7 +13,7 @@ import csv
 import io
 import math
 from collections.abc import Sequence
-from datetime import date
+from datetime import date, timedelta
 
 import numpy as np
 import refet
@@ -24,6 +24,7 @@ from sqlalchemy.orm import Session
 from app.errors import InvalidInput
 from app.models import Field, HandWater, WeatherDay
 from app.schemas.balance import HandWaterCreate, WeatherDayCreate
+from app.services.fields import grid_of
 from app.services.readings import listed
 
 CSV_COLUMNS = ("day", "rain_mm", "et0_mm", "tmin_c", "tmax_c", "rh_mean", "wind_m_s", "solar_mj_m2")
@@ -154,3 +155,27 @@ def add_hand_water(*, session: Session, field: Field, data: HandWaterCreate) -> 
 def list_hand_water(*, session: Session, field_id: int) -> list[HandWater]:
     stmt = select(HandWater).where(HandWater.field_id == field_id)
     return list(session.scalars(stmt.order_by(HandWater.given_at, HandWater.id)))
+
+
+def fallback_et0(field: Field) -> float:
+    """The reference ET that gives the field's ``dry_rate_per_day`` of drought a day."""
+    return field.dry_rate_per_day * field.taw_mm / max(field.crop_kc, 1e-6)
+
+
+def farmer_litres(*, session: Session, field: Field, first: date, last: date) -> float:
+    """What the farmer's schedule without FieldAnt gives from ``first`` to ``last``: every
+    crop cell the field's crop water use less the day's rain (FAO-56's ET replacement,
+    ``kc ET0 - rain`` mm a day, none below zero), through the irrigation's efficiency;
+    the station's weather where stored, the field's drying rate elsewhere."""
+    if last < first:
+        return 0.0
+    days = {d.day: d for d in list_days(session=session, field_id=field.id)}
+    crop_m2 = int(grid_of(field).crop.sum()) * field.cell_size**2
+    mm = 0.0
+    day = first
+    while day <= last:
+        w = days.get(day)
+        et0 = w.et0_mm if w is not None else fallback_et0(field)
+        mm += max(field.crop_kc * et0 - (w.rain_mm if w is not None else 0.0), 0.0)
+        day += timedelta(days=1)
+    return mm * crop_m2 / field.irrigation_efficiency

@@ -28,8 +28,21 @@ def test_the_water_report_adds_up_the_cruises_of_a_range(client: TestClient) -> 
     assert cells.sum() == pytest.approx(report["total_litres"], abs=1e-2)
     assert report["total_litres"] == pytest.approx(first["litres"] + second["litres"], abs=1e-2)
     crop = sum(row.count("c") for row in FARM)
-    assert report["uniform_litres"] == 2 * crop * 1.0
-    assert report["water_saved"] == pytest.approx(1 - report["total_litres"] / (2 * crop))
+    assert report["uniform_litres"] == 2 * crop * 1.0  # the full-dose reference
+    # Against the farmer's schedule: the day's crop ET on every crop cell (no weather
+    # sent: the ET that dries the field's soil by its dry rate a day), here one day.
+    assert report["farmer_days"] == 1
+    et0 = f["dry_rate_per_day"] * f["taw_mm"] / f["crop_kc"]
+    assert report["farmer_litres"] == pytest.approx(f["crop_kc"] * et0 * crop, rel=1e-3)
+    assert report["water_saved"] == pytest.approx(
+        1 - report["total_litres"] / report["farmer_litres"], abs=1e-4
+    )
+    # Rain that day covers the crop's use: the farmer would have given nothing.
+    today = report["cruises"][0]["ended_at"][:10]
+    rain = {"days": [{"day": today, "et0_mm": et0, "rain_mm": 5.0}]}
+    assert client.post(f"/api/fields/{f['id']}/weather", json=rain).status_code == 201
+    wet = client.get(f"/api/fields/{f['id']}/water").json()
+    assert wet["farmer_litres"] == 0 and wet["water_saved"] is None
     # Water lands only where a cruise watered.
     watered = {tuple(x) for x in first["irrigated"]} | {tuple(x) for x in second["irrigated"]}
     assert {tuple(x) for x in np.argwhere(cells > 0)} <= watered
@@ -57,7 +70,7 @@ def test_a_field_without_cruises_has_an_empty_report_and_bad_ranges_are_refused(
 ) -> None:
     f = make_field(client)
     empty = client.get(f"/api/fields/{f['id']}/water").json()
-    assert empty["cruises"] == [] and empty["total_litres"] == 0 and empty["water_saved"] == 0
+    assert empty["cruises"] == [] and empty["total_litres"] == 0 and empty["water_saved"] is None
     bad = client.get(f"/api/fields/{f['id']}/water", params={"since": "last week"})
     assert bad.status_code == 422 and "since" in bad.text
     assert client.get("/api/fields/999/water").status_code == 404

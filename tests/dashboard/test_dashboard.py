@@ -245,7 +245,10 @@ def test_map_to_plan_to_rover_to_recorded_cruise(
     href = page.get_attribute("#water-report a", "href")
     assert href is not None and href.endswith("/water.csv")
     water = httpx.get(f"{stack['url']}/api/fields/{field_id}/water").json()
-    assert f"{water['total_litres']:.1f} L" in page.text_content("#water-report")
+    report = page.text_content("#water-report")
+    assert f"{water['total_litres']:.1f} L" in report
+    # Against what the farmer would have given, never against a full dose.
+    assert f"than the farmer's daily ET replacement ({water['farmer_litres']:.1f} L" in report
     shot(page, "cruise-recorded")
 
 

@@ -30,6 +30,15 @@ function range() {
   return q.toString() ? `?${q}` : "";
 }
 
+/** Litres against what the farmer would have given without FieldAnt (daily ET replacement). */
+function saving(water) {
+  const days = `${water.farmer_days} day${water.farmer_days === 1 ? "" : "s"}`;
+  if (water.water_saved === null) return `the farmer's daily ET replacement would have given none in these ${days} (rain covered the crop's use)`;
+  const pct = Math.round(100 * Math.abs(water.water_saved));
+  const than = `the farmer's daily ET replacement (${water.farmer_litres.toFixed(1)} L in ${days})`;
+  return water.water_saved >= 0 ? `${pct} % less than ${than}` : `${pct} % more than ${than}`;
+}
+
 async function loadWater() {
   const wanted = ask("water");
   const query = range();
@@ -40,7 +49,7 @@ async function loadWater() {
   const n = water.cruises.length;
   box.textContent = n
     ? `Water given: ${water.total_litres.toFixed(1)} L in ${n} cruise${n === 1 ? "" : "s"}, ` +
-      `${(100 * water.water_saved).toFixed(0)} % less than watering every crop cell fully each time; ` +
+      `${saving(water)}; ` +
       `${water.dry_cells_served} of ${water.dry_cells} dry crop cells reached (the "water given" layer shows where). `
     : query ? "No cruise ended in these days." : "";
   if (n) {
