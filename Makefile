@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: run test lint typecheck bench install browser postgres clean
+.PHONY: run test lint typecheck bench install browser postgres clean lock
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -46,6 +46,11 @@ test: lint typecheck browser postgres
 
 bench: $(STAMP)
 	$(BIN)/fieldant bench
+
+# requirements.lock: the exact versions of a fresh install (see its header).
+lock: $(STAMP)
+	{ head -3 requirements.lock; $(BIN)/pip freeze --exclude-editable; } > requirements.lock.new
+	mv requirements.lock.new requirements.lock
 
 clean:
 	rm -rf $(VENV) .pytest_cache .mypy_cache .ruff_cache

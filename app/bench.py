@@ -143,7 +143,7 @@ SCALE_MAPS = (
 def scale_table(seeds: int) -> tuple[list[str], bool]:
     """Round 1 (held to its targets) and, for what an operator waits for later, round 2
     of the same plan: with a history its ants gather information and roam more, and only
-    stagnation ends it (docs/PLANNER.md section 5); no target."""
+    stagnation ends it (docs/specification.md section 5); no target."""
     lines = [
         "| map | size | shortest route (cells) | ratio (worst) | set-up s | s/round (max) "
         "| iterations run | target | round 2: s (max), iterations |",

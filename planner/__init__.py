@@ -1,7 +1,7 @@
 """FieldAnt's planner: a Bayesian ant colony for precision-irrigation cruises.
 
 A pure numerical library (numpy, scipy, numba); it knows nothing of HTTP or SQL. See
-``docs/PLANNER.md`` for the algorithm and ``docs/planner.md`` for the design.
+``docs/specification.md`` for the algorithm and ``docs/planner.md`` for the design.
 
 The names below are the API: fields and maps (`FieldGrid`, `parse_text`, `load_map`,
 the terrain codes), where they lie (`GeoReference`), planning (`plan` with `PlanParams`,

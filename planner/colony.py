@@ -1,6 +1,6 @@
 """One colony run: ants walk, pheromone evaporates and is deposited, the best path wins.
 
-docs/PLANNER.md sections 4-5. The per-map work (move weights ``eta``) is done by the caller in
+docs/specification.md sections 4-5. The per-map work (move weights ``eta``) is done by the caller in
 numpy; the ants' walks run in the compiled loops of `planner._kernels`.
 """
 
@@ -40,7 +40,7 @@ Progress = Callable[[int, int, float], "bool | None"]
 
 @dataclass(frozen=True)
 class ColonyParams:
-    """Colony parameters with the defaults of docs/PLANNER.md; every value is range-checked."""
+    """Colony parameters with the defaults of docs/specification.md; every value is range-checked."""
 
     ants: int = 100
     iterations: int = 100
@@ -110,7 +110,7 @@ class ColonyResult:
 
 
 def moves_allowed(field: FieldGrid, optimal: float, kappa: float) -> int:
-    """Moves an ant may make before it is lost (docs/PLANNER.md section 4).
+    """Moves an ant may make before it is lost (docs/specification.md section 4).
 
     A path longer than ``optimal / (1 - kappa)`` can never be a plan's best: its cost
     ``J = L (1 - kappa g)`` with ``g <= 1`` exceeds the shortest route's. An ant may make
@@ -148,7 +148,7 @@ def run_colony(
     caller has checked that ``target`` is reachable. An ant is lost after ``max_moves``
     moves (default ``rows * cols``; `plan` passes `moves_allowed`). ``optimal`` is the
     shortest route's length in cells (found here when not given): an ant deposits
-    ``Q * optimal / J``, so pheromone has one scale on every field size (docs/PLANNER.md
+    ``Q * optimal / J``, so pheromone has one scale on every field size (docs/specification.md
     section 5). ``parallel`` walks the ants in threads or in this one (None: threads when an
     iteration's walks make `PARALLEL_MOVES` moves or more); the result is the same.
     """
@@ -219,7 +219,7 @@ def run_colony(
         tau *= 1.0 - params.rho
         if arrived.any():
             # Local search: the iteration's best path becomes the shortest path in its
-            # corridor before it deposits (docs/PLANNER.md section 5).
+            # corridor before it deposits (docs/specification.md section 5).
             ib = int(np.argmin(costs))
             key = paths[ib, : sizes[ib]].tobytes()
             if key not in improved_cache:
@@ -257,7 +257,7 @@ def run_colony(
             done = params.iterations  # stagnated: the round's remaining iterations are skipped
         if params.patience and share == 0.0 and best_length <= optimal * (1.0 + 1e-9):
             # Nothing to gather, so the cost is the length, and the best is the shortest
-            # route there is: no later ant can beat it (docs/PLANNER.md section 5).
+            # route there is: no later ant can beat it (docs/specification.md section 5).
             done = params.iterations
         if callback is not None and callback(done, params.iterations, best_length) is False:
             raise PlanCancelled(f"cancelled after iteration {it + 1} of {params.iterations}")

@@ -1,4 +1,4 @@
-"""Multi-round planning: the state tables carried between cruises (docs/PLANNER.md 2 and 6).
+"""Multi-round planning: the state tables carried between cruises (docs/specification.md 2 and 6).
 
 `plan` runs one colony per round. After each round the cells sprayed from its path count
 as visited, the readings it took update the drought map, and the "maximum risk" rule
@@ -57,7 +57,7 @@ FloatGrid = NDArray[np.float64]
 
 @dataclass(frozen=True)
 class PlanParams:
-    """Everything that shapes a plan besides the map, with docs/PLANNER.md's defaults."""
+    """Everything that shapes a plan besides the map, with docs/specification.md's defaults."""
 
     colony: ColonyParams = field(default_factory=ColonyParams)
     irrigation: IrrigationParams = field(default_factory=IrrigationParams)
@@ -151,7 +151,7 @@ def _idw(
 
 
 def drought_grid(field: FieldGrid, state: FieldState, idw_radius: float = 5.0) -> FloatGrid:
-    """Drought index D of every cell from the readings (docs/PLANNER.md section 2).
+    """Drought index D of every cell from the readings (docs/specification.md section 2).
 
     A cell's own latest reading wins; an unexplored cell without one is assumed driest
     (D = 1, "maximum risk"); the others take the 1/d^2-weighted mean of readings within
@@ -238,7 +238,7 @@ def drought_truth(field: FieldGrid, seed: int | None = 0, noise: float = 0.08) -
 
 @dataclass(frozen=True)
 class RoundResult:
-    """One cruise: its path, metrics (docs/PLANNER.md section 8) and convergence curve."""
+    """One cruise: its path, metrics (docs/specification.md section 8) and convergence curve."""
 
     round: int
     path: NDArray[np.int64]
@@ -285,7 +285,7 @@ def after_cruise(
 ) -> FieldState:
     """The state tables once a cruise has sprayed ``sprayed`` and read ``readings``.
 
-    The one home of the maximum-risk rule's update (docs/PLANNER.md section 2): every
+    The one home of the maximum-risk rule's update (docs/specification.md section 2): every
     sprayed cell counts one visit more, a reading replaces the cell's last, and while
     unexplored crop remains the decision-table loss of unexplored ground decays by
     ``risk_decay`` down to ``risk_floor``.

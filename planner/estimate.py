@@ -1,4 +1,4 @@
-"""The best estimate of each cell's drought, for the dose (docs/PLANNER.md section 7).
+"""The best estimate of each cell's drought, for the dose (docs/specification.md section 7).
 
 Route choice and dose ask different questions. The ants follow the paper's maximum-risk
 rule: unexplored ground counts as driest (`planner.cruise.drought_grid`), so it is

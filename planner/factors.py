@@ -1,7 +1,7 @@
 """Look-ahead squares and the four factors, for every cell and direction at once.
 
 A move from cell ``i`` in direction ``d`` reaches ``j = i + d``; its look-ahead square
-FW(j) (docs/PLANNER.md section 3) is an axis-aligned rectangle, so every sum over it is a box
+FW(j) (docs/specification.md section 3) is an axis-aligned rectangle, so every sum over it is a box
 sum on an integral image. Arrays here are indexed ``[row, col, d]`` by the *origin* cell
 ``i`` of the move, which is what an ant standing on ``i`` looks up.
 """
@@ -143,7 +143,7 @@ def move_weights(
 ) -> FloatArray:
     """Heuristic weight ``eta = L**beta / R`` of every move, shape ``(rows*cols, 8)``.
 
-    ``L = max(l1 f1 + l2 f2 + l3 f3 + l4 f4, 1e-9)`` (docs/PLANNER.md section 4) and ``R`` the
+    ``L = max(l1 f1 + l2 f2 + l3 f3 + l4 f4, 1e-9)`` (docs/specification.md section 4) and ``R`` the
     Bayes conditional risk; illegal moves get 0. The ant multiplies by ``tau**alpha``.
     """
     rows, cols = field.shape
@@ -151,7 +151,7 @@ def move_weights(
     l1, l2, l3, l4 = weights
     ms = np.maximum(factors.ms, 1.0)
     # f1: progress towards the target, exp(-(dist(j) - dist(i))), dist the driving
-    # distance to the target around obstacles (docs/PLANNER.md section 4).
+    # distance to the target around obstacles (docs/specification.md section 4).
     dist = distance_to(field, target).ravel()
     nb = field.neighbours()
     step = np.where(nb >= 0, dist[nb] - dist[:, None], 0.0)

@@ -176,7 +176,7 @@ _LOOKUP[ord("S")] = _LOOKUP[ord("T")] = GROUND
 
 
 def parse_text(text: str, *, cell_size: float = 1.0, name: str = "") -> FieldGrid:
-    """A field from the text format (one character a cell, a line a row; docs/PLANNER.md).
+    """A field from the text format (one character a cell, a line a row; docs/specification.md).
 
     Parameters
     ----------

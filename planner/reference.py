@@ -1,6 +1,6 @@
 """A plain per-ant Python implementation of the colony: the oracle for small maps.
 
-It follows docs/PLANNER.md sections 3-5 one cell and one ant at a time, with no numpy in its
+It follows docs/specification.md sections 3-5 one cell and one ant at a time, with no numpy in its
 loops, and draws the same numbers as `planner._kernels` (each iteration's ant seeds from
 the generator, then each ant's own splitmix64 stream), so that for the same ``eta`` and
 seed it must find the very same paths. Two parts are shared on
@@ -35,7 +35,7 @@ def legal(field: FieldGrid, r: int, c: int, d: int) -> bool:
 
 
 def square(rows: int, cols: int, j: tuple[int, int], d: int, side: int) -> list[tuple[int, int]]:
-    """In-grid cells of FW(j) for a move in direction d (docs/PLANNER.md section 3)."""
+    """In-grid cells of FW(j) for a move in direction d (docs/specification.md section 3)."""
     dr, dc = DIRS[d]
 
     def along(x: int, step: int) -> range:

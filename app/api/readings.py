@@ -113,7 +113,7 @@ def latest_readings(
 
 @router.get("/drought")
 def drought(session: SessionDep, field_id: int) -> DroughtGrid:
-    """The current drought index of every cell (docs/PLANNER.md section 2)."""
+    """The current drought index of every cell (docs/specification.md section 2)."""
     field = fields.get(session=session, field_id=field_id)
     return history.drought_report(session=session, field=field)
 

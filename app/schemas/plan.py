@@ -12,7 +12,7 @@ from app.schemas.job import JobRead
 
 
 class ColonySettings(Strict):
-    """Colony parameters (docs/PLANNER.md defaults)."""
+    """Colony parameters (docs/specification.md defaults)."""
 
     ants: Annotated[int, Number, Field(ge=1, le=LIMITS.ants)] = 100
     iterations: Annotated[int, Number, Field(ge=1, le=LIMITS.iterations)] = 100
@@ -35,7 +35,7 @@ class ColonySettings(Strict):
 
 
 class EstimateSettings(Strict):
-    """How each cell's dose follows its best drought estimate (docs/PLANNER.md section 7);
+    """How each cell's dose follows its best drought estimate (docs/specification.md section 7);
     readings age by the field's ``dry_rate_per_day``."""
 
     prior: Annotated[

@@ -64,7 +64,7 @@ class ReadingsStored(Read):
 
 class DroughtGrid(Read):
     """The drought index the ants steer by, where each value comes from, and the best
-    estimate the dose is computed from (docs/PLANNER.md section 2)."""
+    estimate the dose is computed from (docs/specification.md section 2)."""
 
     rows: int
     cols: int

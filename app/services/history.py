@@ -1,4 +1,4 @@
-"""A field's state tables (docs/PLANNER.md section 2) rebuilt from its cruises and readings."""
+"""A field's state tables (docs/specification.md section 2) rebuilt from its cruises and readings."""
 
 from __future__ import annotations
 
@@ -70,7 +70,7 @@ def _state_now(*, session: Session, field: Field) -> tuple[FieldGrid, PlanParams
 
 
 def drought_map(*, session: Session, field: Field) -> tuple[NDArray[np.float64], FieldGrid]:
-    """The field's drought index now (docs/PLANNER.md section 2) and its grid."""
+    """The field's drought index now (docs/specification.md section 2) and its grid."""
     grid, params, state = _state_now(session=session, field=field)
     return drought_grid(grid, state, params.idw_radius), grid
 
