@@ -40,7 +40,7 @@ Progress = Callable[[int, int, float], "bool | None"]
 
 @dataclass(frozen=True)
 class ColonyParams:
-    """Colony parameters with the defaults of docs/specification.md; every value is range-checked."""
+    """Colony parameters with the defaults of docs/specification.md; every value range-checked."""
 
     ants: int = 100
     iterations: int = 100

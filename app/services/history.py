@@ -1,4 +1,4 @@
-"""A field's state tables (docs/specification.md section 2) rebuilt from its cruises and readings."""
+"""A field's state tables (docs/specification.md section 2) from its cruises and readings."""
 
 from __future__ import annotations
 
