@@ -262,13 +262,15 @@ def dry_south_probes() -> tuple[set[tuple[int, int]], list[dict[str, Any]]]:
     return dry, probes
 
 
-def test_an_irrigation_day_drives_into_the_dry_crop_until_none_needs_water(
+def test_the_daily_schedule_starts_the_irrigation_day_by_itself(
     served: tuple[Server, int], tmp_path: Path, request: pytest.FixtureRequest
 ) -> None:
-    """This morning's probes: the crop south of the road dry (0.6), the north wet. The
-    day sets off from the rover, drives cruise after cruise into the dry crop, each dosed
-    from the balance (which counts the cruises already driven), and ends by itself once
-    no reachable crop needs water; the wet crop gets nothing."""
+    """A schedule a few seconds ahead (as "every morning at 06:00" would be): nobody
+    presses anything, the server starts the irrigation day at that time, once, and the
+    schedule names the campaign. The day sets off from the rover, drives cruise after
+    cruise into the dry crop, each dosed from the balance (which counts the cruises
+    already driven), and ends by itself once no reachable crop needs water; the wet crop
+    gets nothing."""
     server, port = served
     api = server.client()
     request.addfinalizer(api.close)
@@ -276,18 +278,30 @@ def test_an_irrigation_day_drives_into_the_dry_crop_until_none_needs_water(
     dry, probes = dry_south_probes()
     with sim_rover(*rover_args(tmp_path), speedup=8, port=port):
         wait_for(lambda: connected(api), 20, "the rover link")
-        field = a_field(api)
-        fid = field["id"]
+        fid = a_field(api)["id"]
         assert api.post(f"/api/fields/{fid}/readings", json={"readings": probes}).is_success
         before = api.get(f"/api/fields/{fid}/balance").json()
         assert all(before["drought"][r][c] > 0.5 for r, c in dry)
-        body = {"cruises": 6, "plan": {"seed": 1, "colony": {"ants": 20, "iterations": 10}},
-                "day": {"working_minutes": 30}}  # fmt: skip
-        posted = api.post(f"/api/fields/{fid}/campaigns", json=body)
-        assert posted.status_code == 202, posted.text
-        end = wait_for(lambda: ended(api, posted.json()["id"]), 400, "the irrigation day")
+        at = (datetime.now(UTC) + timedelta(seconds=4)).time().replace(microsecond=0)
+        body = {"at": at.isoformat(), "timezone": "UTC", "cruises": 6,
+                "colony": {"ants": 20, "iterations": 10}}  # fmt: skip
+        put = api.put(f"/api/fields/{fid}/schedule", json=body)
+        assert put.status_code == 200, put.text
+        assert put.json()["last_campaign_id"] is None
+        started = wait_for(
+            lambda: api.get(f"/api/fields/{fid}/schedule").json()["last_campaign_id"],
+            30,
+            "the scheduled start",
+        )
+        campaign = api.get(f"/api/campaigns/{started}").json()
+        assert campaign["field_id"] == fid
+        end = wait_for(lambda: ended(api, started), 400, "the scheduled irrigation day")
     assert end["state"] == "complete", end
     assert end["outcome"].startswith("no crop the rover can reach needs water"), end
+    schedule = api.get(f"/api/fields/{fid}/schedule").json()
+    assert schedule["last_campaign_id"] == started  # once: no second campaign that day
+    assert schedule["last_outcome"].startswith(f"started campaign {started}")
+    assert datetime.fromisoformat(schedule["last_run_at"]).time() == at
     plans = [api.get(f"/api/plans/{p}").json() for p in end["plan_ids"]]
     assert plans[0]["start"] == list(START)
     assert all(p["params"]["dose_from"] == "balance" for p in plans)
@@ -311,42 +325,3 @@ def test_an_irrigation_day_drives_into_the_dry_crop_until_none_needs_water(
     # needs nothing today.
     wet = [after["drought"][r][c] for r, c in np.argwhere(grid.crop) if (r, c) not in dry]
     assert max(wet) < 0.45
-
-
-def test_the_daily_schedule_starts_the_irrigation_day_by_itself(
-    served: tuple[Server, int], tmp_path: Path, request: pytest.FixtureRequest
-) -> None:
-    """A schedule a few seconds ahead (as "every morning at 06:00" would be): nobody
-    presses anything, the server starts the irrigation day at that time, once, and the
-    schedule names the campaign, which waters the dry crop and ends by itself."""
-    server, port = served
-    api = server.client()
-    request.addfinalizer(api.close)
-    dry, probes = dry_south_probes()
-    with sim_rover(*rover_args(tmp_path), speedup=8, port=port):
-        wait_for(lambda: connected(api), 20, "the rover link")
-        fid = a_field(api)["id"]
-        assert api.post(f"/api/fields/{fid}/readings", json={"readings": probes}).is_success
-        at = (datetime.now(UTC) + timedelta(seconds=4)).time().replace(microsecond=0)
-        body = {"at": at.isoformat(), "timezone": "UTC", "cruises": 6,
-                "colony": {"ants": 20, "iterations": 10}}  # fmt: skip
-        put = api.put(f"/api/fields/{fid}/schedule", json=body)
-        assert put.status_code == 200, put.text
-        assert put.json()["last_campaign_id"] is None
-        started = wait_for(
-            lambda: api.get(f"/api/fields/{fid}/schedule").json()["last_campaign_id"],
-            30,
-            "the scheduled start",
-        )
-        campaign = api.get(f"/api/campaigns/{started}").json()
-        assert campaign["field_id"] == fid
-        end = wait_for(lambda: ended(api, started), 400, "the scheduled irrigation day")
-    assert end["state"] == "complete", end
-    assert end["outcome"].startswith("no crop the rover can reach needs water"), end
-    schedule = api.get(f"/api/fields/{fid}/schedule").json()
-    assert schedule["last_campaign_id"] == started  # once: no second campaign that day
-    assert schedule["last_outcome"].startswith(f"started campaign {started}")
-    assert datetime.fromisoformat(schedule["last_run_at"]).time() == at
-    planned = {(w["row"], w["col"]) for p in end["plan_ids"]
-               for w in api.get(f"/api/plans/{p}").json()["results"][0]["watered"]}  # fmt: skip
-    assert planned and planned <= dry
