@@ -54,14 +54,21 @@ _EIGHT = np.ones((3, 3), dtype=bool)
 
 @dataclass(frozen=True)
 class DayParams:
-    """How an irrigation day is planned (see the module docstring); seconds and days."""
+    """How an irrigation day is planned (see the module docstring); seconds and days.
 
-    working_s: float = 3600.0
+    ``working_s``, the rover's working day: 4 h. With 1 h the 80 x 80 farm's needy crop
+    ran out of time (a held-out season, seed 3: 24,135 stressed cell-days, as many as the
+    farmer's schedule, against 20,035 with 4 h); the 40 x 40 farms never used an hour.
+    ``max_cruises``: 100. At 40 the 80 x 80 farm ran out of cruises, not time, every day
+    (22-80 min driven, 1,000-3,000 needy cells left): with 100 the held-out season had
+    11,028 stressed cell-days against 20,035, with 2 % more water."""
+
+    working_s: float = 4 * 3600.0
     margin: float = 0.05
     need_z: float = 1.0
     dose_z: float = 0.0
     refill_to: float = 0.35
-    max_cruises: int = 40
+    max_cruises: int = 100
     next_in_days: float = 1.0
     turn_radius: float = 1.5
 

@@ -105,7 +105,7 @@ class IrrigationDayCreate(Strict):
     ``next_in_days``."""
 
     start: Cell | None = None
-    working_minutes: Annotated[float, Number, Field(gt=0, le=1440)] = 60.0
+    working_minutes: Annotated[float, Number, Field(gt=0, le=1440)] = 240.0
     next_in_days: Annotated[float, Number, Field(ge=0.1, le=30)] = 1.0
     ants: Annotated[int, Number, Field(ge=1, le=500)] = 30
     iterations: Annotated[int, Number, Field(ge=1, le=500)] = 30

@@ -26,7 +26,7 @@ class CampaignDay(Strict):
 
     working_minutes: Annotated[
         float, Number, Field(gt=0, le=1440, description="no cruise starts after this")
-    ] = 60.0
+    ] = 240.0
 
 
 class CampaignCreate(Strict):

@@ -25,7 +25,7 @@ class ScheduleSet(Strict):
     timezone: Annotated[str, Field(max_length=64)] = "UTC"
     enabled: bool = True
     cruises: Annotated[int, Number, Field(ge=1, le=LIMITS.rounds)] = 10
-    working_minutes: Annotated[float, Number, Field(gt=0, le=1440)] = 60.0
+    working_minutes: Annotated[float, Number, Field(gt=0, le=1440)] = 240.0
     colony: ColonySettings = ColonySettings(ants=30, iterations=30)
 
     @field_validator("timezone")
