@@ -190,3 +190,11 @@ def test_bench_prints_its_four_tables_and_the_quality_targets(tmp_path: Path) ->
     assert len(speed) == 3
     assert re.search(r"Python [\d.]+, compiled [\d.]+: x\d+ faster", text)
     assert re.search(r"Targets: round 1 met; farm coverage met; speed \w+; farm scale \w+\.", text)
+
+
+def test_sim_rover_help_shows_every_default() -> None:
+    done = fieldant("sim-rover", "--help")
+    assert done.returncode == 0, done.stderr
+    text = " ".join(done.stdout.split())
+    for shown in ("(default: udpout://127.0.0.1:14540)", "(default: 2000)", "(default: 1.0)"):
+        assert shown in text, shown

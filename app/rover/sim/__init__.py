@@ -22,11 +22,15 @@ __all__ = ["Faults", "SimRover", "main"]
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="fieldant sim-rover", description=__doc__.split("\n")[0])
+    parser = argparse.ArgumentParser(
+        prog="fieldant sim-rover",
+        description=__doc__.split("\n")[0],
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+    )
     parser.add_argument(
         "--url",
         default="udpout://127.0.0.1:14540",
-        help="MAVLink connection (default udpout://127.0.0.1:14540)",
+        help="MAVLink connection",
     )
     parser.add_argument("--home", default="20.0586,110.3238", help="LAT,LON of home")
     parser.add_argument("--heading", type=float, default=0.0, help="degrees the rover faces")
@@ -86,7 +90,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         "--slow-upload",
         type=float,
         default=0.0,
-        help="seconds before each uploaded item is asked for (a slow link; default 0)",
+        help="seconds before each uploaded item is asked for (a slow link)",
     )
     parser.add_argument("--no-sensor", action="store_true", help="carry no drought sensor")
     parser.add_argument("--truth-map", help="field map whose drought truth the sensor reads")
