@@ -160,18 +160,30 @@ def route_picture(field: FieldGrid, r: RoundResult) -> str:
 
 
 def round_table(field: FieldGrid, result: PlanResult) -> str:
-    """One line a round: length against the optimum, coverage, water and time."""
+    """One line a round, leading with what the rover will do (metres driven with refill
+    trips, minutes, litres), then the route against the shortest, the crop it passes and
+    the colony's convergence; a legend under it."""
     metres = field.cell_size
     head = (
-        f"{'round':>5} {'length':>9} {'optimal':>9} {'ratio':>6} {'cover':>6} {'total':>6} "
-        f"{'litres':>8} {'saved':>6} {'refills':>7} {'conv.it':>7} {'seconds':>7}"
+        f"{'round':>5} {'driven m':>9} {'minutes':>7} {'litres':>8} {'refills':>7} "
+        f"{'route m':>8} {'shortest':>8} {'ratio':>6} {'crop':>6} {'so far':>6} "
+        f"{'conv. at':>8} {'plan s':>6}"
     )
     lines = [head]
     for r in result.rounds:
+        water = r.irrigation
+        driven = r.route.metres if r.route is not None else water.driven_metres
+        seconds = r.route.seconds if r.route is not None else water.seconds
         lines.append(
-            f"{r.round:>5} {r.length * metres:>8.1f}m {r.optimal_length * metres:>8.1f}m "
+            f"{r.round:>5} {driven:>9.1f} {seconds / 60:>7.1f} {water.total_litres:>8.1f} "
+            f"{water.refills:>7} {r.length * metres:>8.1f} {r.optimal_length * metres:>8.1f} "
             f"{r.ratio:>6.3f} {r.coverage:>6.1%} {r.total_coverage:>6.1%} "
-            f"{r.irrigation.total_litres:>8.1f} {r.irrigation.water_saved:>6.1%} "
-            f"{r.irrigation.refills:>7} {r.iterations_to_converge:>7} {r.seconds:>7.2f}"
+            f"{r.iterations_to_converge:>8} {r.seconds:>6.2f}"
         )
+    lines.append(
+        "driven m: the rover's drive, refill trips included; route m: the planned route; "
+        "shortest: the shortest\nroute between the ends; crop / so far: share of the crop "
+        "this round / all rounds pass; conv. at: the\niteration the colony's best settled; "
+        "plan s: planning time."
+    )
     return "\n".join(lines)

@@ -198,3 +198,16 @@ def test_sim_rover_help_shows_every_default() -> None:
     text = " ".join(done.stdout.split())
     for shown in ("(default: udpout://127.0.0.1:14540)", "(default: 2000)", "(default: 1.0)"):
         assert shown in text, shown
+
+
+def test_plan_leads_with_the_metres_the_rover_drives() -> None:
+    done = fieldant("plan", "farm", "--ants", "20", "--iterations", "10", "--seed", "1")
+    assert done.returncode == 0, done.stderr
+    lines = done.stdout.splitlines()
+    assert lines[1].split()[:4] == ["round", "driven", "m", "minutes"]
+    row = lines[2].split()
+    driven, route = float(row[1]), float(row[5])
+    refills = int(row[4])
+    # The farm's tank needs refill trips: the drive is longer than the route it serves.
+    assert refills > 0 and driven > route
+    assert "refill trips included" in done.stdout
