@@ -49,8 +49,8 @@ def test_plan_human_output_shows_table_and_route(
     assert re.search(r"strip: 3x6 cells of 2 m, bayes, seed \d+\n", out)  # the random one
     assert "round 1:" in out and "S*****" in out.replace(".", "*") and "T" in out
     lines = out.splitlines()
-    assert lines[1].split()[:3] == ["round", "length", "optimal"]
-    assert lines[2].split()[1] == "14.0m"  # 7 steps of 2 m along the top and down
+    assert lines[1].split()[:4] == ["round", "driven", "m", "minutes"]
+    assert lines[2].split()[5] == "14.0"  # route m: 7 steps of 2 m along the top and down
 
 
 @pytest.mark.parametrize(

@@ -811,7 +811,9 @@ def test_the_water_balance_today_s_irrigation_and_an_irrigation_day(
     page.fill("#plan-form input[name=ants]", "20")
     page.fill("#plan-form input[name=iterations]", "10")
     page.click("#campaign-panel summary")
-    page.fill("#campaign-form input[name=cruises]", "6")
+    # At most 20: the day ends by itself well before (3-8 cruises seen; each needy cell
+    # gets one cruise a day, so it always ends).
+    page.fill("#campaign-form input[name=cruises]", "20")
     page.select_option("#campaign-form select[name=ends]", "day")
     page.click("#campaign-form button[type=submit]")
     page.wait_for_function(

@@ -283,7 +283,7 @@ def test_the_daily_schedule_starts_the_irrigation_day_by_itself(
         before = api.get(f"/api/fields/{fid}/balance").json()
         assert all(before["drought"][r][c] > 0.5 for r, c in dry)
         at = (datetime.now(UTC) + timedelta(seconds=4)).time().replace(microsecond=0)
-        body = {"at": at.isoformat(), "timezone": "UTC", "cruises": 6,
+        body = {"at": at.isoformat(), "timezone": "UTC", "cruises": 20,
                 "colony": {"ants": 20, "iterations": 10}}  # fmt: skip
         put = api.put(f"/api/fields/{fid}/schedule", json=body)
         assert put.status_code == 200, put.text
