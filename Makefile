@@ -41,7 +41,7 @@ postgres:
 # the longest modules first (tests/conftest.py orders them): most of the suite waits on
 # real time (servers, rovers, PX4), so this halves it.
 test: lint typecheck browser postgres
-	$(BIN)/python -m pytest -n 2 --dist loadfile --no-loadscope-reorder
+	$(BIN)/python -m pytest -n 2 --dist loadfile --no-loadscope-reorder --durations=15
 	FIELDANT_TEST_DATABASE=postgres $(BIN)/python -m pytest tests/api -q
 
 bench: $(STAMP)
