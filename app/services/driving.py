@@ -106,6 +106,10 @@ async def _build(
     return await in_thread(make)
 
 
+#: times the rover is backed out before the operator is asked to turn it by hand
+BACK_OUT_TRIES = 3
+
+
 async def _unstranded(
     factory: Factory,
     settings: Settings,
@@ -122,22 +126,33 @@ async def _unstranded(
         return await build(None)
     except CrampedStart as cramped:
         reason = str(cramped)
-    rover = link.snapshot()
 
-    def room() -> list[tuple[float, tuple[float, float]]]:
+    def room(rover: dict[str, Any]) -> list[tuple[float, tuple[float, float]]]:
         with factory() as s:
             return missions.back_out_room(
                 session=s, field_id=field_id, rover=rover, settings=settings
             )
 
-    for metres, there in await in_thread(room):
-        try:
-            await build(there)  # the route from there fits: back out, route again
-        except (CrampedStart, InvalidInput):  # no turn from there either
-            continue
-        await link.call(link.back_out(metres))
+    # Backed out, the rover stands where it stopped, not where it was sent (PX4 drifts,
+    # a loaded machine stops it short or long): route from there, and if that is still
+    # cramped, back out again from there.
+    for _ in range(BACK_OUT_TRIES):
+        backed = False
+        for metres, there in await in_thread(room, link.snapshot()):
+            try:
+                await build(there)  # the route from there fits: back out, route again
+            except (CrampedStart, InvalidInput):  # no turn from there either
+                continue
+            await link.call(link.back_out(metres))
+            backed = True
+            break
+        if not backed:
+            break
         after = link.snapshot()
-        return await build((after["lat"], after["lon"]))
+        try:
+            return await build((after["lat"], after["lon"]))
+        except CrampedStart as again:
+            reason = f"{again} (after backing out)"
     raise Conflict(
         f"{reason}, nor room to back out (up to {missions.BACK_OUT_M[-1]:g} m clear behind "
         "it): turn the rover by hand"

@@ -94,8 +94,10 @@ def test_a_rover_facing_into_the_corner_backs_out_and_drives_the_round(tmp_path:
     first = rows[0]
     backed = math.hypot(before["north"] - first["north"], before["east"] - first["east"])
     # Backwards is south-east here (it faced north-west): 1.5 m at least, a little more
-    # for the braking, and the first mission uploaded only then.
-    assert 1.4 < backed < 3.0, backed
+    # for the braking, and the first mission uploaded only then. Once: 1.6-1.8 m. Twice
+    # when the first stop still left no turn (seen on a loaded machine: 1.76 m, then
+    # 1.60 m more; before, that second routing answered 500).
+    assert 1.4 < backed < 2 * 3.0, backed
     assert before["north"] < first["north"] and before["east"] > first["east"]
     assert all(r["uploads"] == 0 for r in manual)
 
