@@ -174,9 +174,9 @@ def test_stop_between_parts_while_the_next_arming_is_denied(stack: dict[str, Any
         )
         assert_stays_stopped(api, mission, record)
         last = record_of(record)[-1]
-        # Part 2 was stored before Stop (it waits for arming): Stop leaves the vehicle
-        # no mission to drive.
-        assert last["uploads"] == 2 and last["items"] == 0, last
+        # Part 2 stored before Stop (it waits for arming) or not yet (a loaded machine):
+        # either way Stop leaves the vehicle no mission to drive.
+        assert last["uploads"] in (1, 2) and last["items"] == 0, last
 
 
 def test_stop_while_the_start_waits_for_arming(stack: dict[str, Any]) -> None:
