@@ -131,7 +131,7 @@ def test_an_irrigation_day_waters_the_cells_the_balance_says_and_names_the_rest(
     fid = f["id"]
     probes = [
         reading(f, r, c, 0.55 if (c < 8 or (r, c) == (4, 16)) else 0.05, at=at(0, 6),
-                sensor=f"p{r}-{c}")  # fmt: skip
+                sensor=f"p{r}-{c}")
         for r in range(8)
         for c in range(2, 20)
         if GRID[r][c] == "c"

@@ -24,7 +24,7 @@ def test_a_schedule_is_set_read_refused_and_deleted(client: TestClient) -> None:
     got = client.get(url).json()
     assert (got["at"], got["timezone"], got["cruises"], got["working_minutes"]) == (
         "06:00:00", "Europe/Madrid", 5, 240.0,
-    )  # fmt: skip
+    )
     assert got["colony"]["ants"] == 30 and got["last_run_at"] is None
     # 06:00 in Madrid is 04:00 or 05:00 UTC, the next one within a day.
     nxt = datetime.fromisoformat(got["next_run_at"])

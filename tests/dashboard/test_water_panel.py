@@ -84,7 +84,7 @@ def test_the_water_balance_today_s_irrigation_and_an_irrigation_day(
     schedule = httpx.get(f"{stack['url']}/api/fields/{field_id}/schedule").json()
     assert (schedule["at"], schedule["timezone"], schedule["enabled"]) == (
         f"{at}:00", "Europe/Madrid", True,
-    )  # fmt: skip
+    )
     assert datetime.fromisoformat(schedule["next_run_at"]) > datetime.now().astimezone()
     shot(page, "water-balance")
     # Driven: an irrigation day from the campaign form.

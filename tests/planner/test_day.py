@@ -57,7 +57,7 @@ def test_a_short_working_day_leaves_needy_cells_for_later_and_says_so() -> None:
     short = plan_day(
         FIELD, balance(), SOIL, start=(0, 0), et0_mm=0.05, params=QUICK,
         day=DayParams(working_s=full.seconds - 1.0),
-    )  # fmt: skip
+    )
     assert len(short.cruises) < len(full.cruises) and short.seconds <= full.seconds - 1.0
     left = short.needy & ~short.watered & ~short.out_of_reach
     assert left.any() and (short.out_of_time == left).all()

@@ -69,7 +69,7 @@ def test_the_irrigation_day_stresses_far_less_than_none_with_less_water_than_the
     day = season("day", days=12, probes=10)
     none, uniform = season("none", days=12), season("uniform", days=12)
     stressed = {name: sum(d.stressed for d in run) for name, run in
-                (("day", day), ("none", none), ("uniform", uniform))}  # fmt: skip
+                (("day", day), ("none", none), ("uniform", uniform))}
     assert stressed["day"] < 0.5 * stressed["none"]
     assert sum(d.litres for d in day) < sum(d.litres for d in uniform)
     # Most of its water stays in the root zone.
@@ -89,7 +89,7 @@ def test_the_irrigation_day_learns_that_sand_dries_faster_and_gives_it_more() ->
     simulate_season(
         FARM, FARM.start, FARM.target, algorithm="day", plan_params=QUICK, seed=3,
         params=SeasonParams(days=12, probes=10), drive=as_planned,
-    )  # fmt: skip
+    )
     world = soil_truth(FARM, SoilWater(), 3)
     sand, loam = FARM.crop & world.sandy, FARM.crop & ~world.sandy
     assert given[sand].mean() > 1.4 * given[loam].mean()

@@ -257,7 +257,7 @@ def dry_south_probes() -> tuple[set[tuple[int, int]], list[dict[str, Any]]]:
         value = 0.6 if (r, c) in dry else 0.05
         probes.append(
             {"sensor_id": f"p{r}-{c}", "measured_at": morning, "lat": float(lat[0]),
-             "lon": float(lon[0]), "value": value}  # fmt: skip
+             "lon": float(lon[0]), "value": value}
         )
     return dry, probes
 
@@ -284,7 +284,7 @@ def test_the_daily_schedule_starts_the_irrigation_day_by_itself(
         assert all(before["drought"][r][c] > 0.5 for r, c in dry)
         at = (datetime.now(UTC) + timedelta(seconds=4)).time().replace(microsecond=0)
         body = {"at": at.isoformat(), "timezone": "UTC", "cruises": 20,
-                "colony": {"ants": 20, "iterations": 10}}  # fmt: skip
+                "colony": {"ants": 20, "iterations": 10}}
         put = api.put(f"/api/fields/{fid}/schedule", json=body)
         assert put.status_code == 200, put.text
         assert put.json()["last_campaign_id"] is None
